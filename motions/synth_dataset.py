@@ -1,0 +1,93 @@
+"""Build the synthetic dataset folder (train + test, each mirrored) and its calibration report."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from scipy.stats import gaussian_kde
+
+from motions.dataset import write_dataset
+from motions.generator import GENERATOR_VERSION, PointingGenerator, SynthConfig, _jsonable
+from motions.mirror import mirror_clip
+
+PAPER_SCOTT_BANDWIDTH = {"lateral": 0.80, "height": 0.36, "depth": 0.35}
+"""Per-axis Scott bandwidth of the paper's 104 training targets, metres (Deichler et al. 2023)."""
+
+
+def scott_bandwidth(targets: np.ndarray) -> dict[str, float]:
+    """Per-axis bandwidth of scipy's ``gaussian_kde`` (Scott's rule): √diag of the kernel covariance.
+
+    scipy's kernel covariance is the data covariance times n^(−2/(d+4)); axes: x depth, y lateral,
+    z height.
+    """
+    kde = gaussian_kde(np.asarray(targets, dtype=np.float64).T)  # bw_method=None is Scott's rule
+    bw = np.sqrt(np.diag(kde.covariance))
+    return {"depth": float(bw[0]), "lateral": float(bw[1]), "height": float(bw[2])}
+
+
+def calibration_report(train_clips) -> dict:
+    """The numbers the generator is calibrated against (reported in the manifest and the CLI)."""
+    targets = np.array([c.target for c in train_clips])
+    bw = scott_bandwidth(targets)
+    hands = [c.hand for c in train_clips]
+    peak_r = np.array([c.params["peak_r_pt"] for c in train_clips])
+    speeds = np.array([c.params["peak_wrist_speed_mps"] for c in train_clips])
+    align = np.array([c.params["alignment_angle_deg"] for c in train_clips])
+    return {
+        "num_train_clips": len(train_clips),
+        "hands": {"left": hands.count("left"), "right": hands.count("right")},
+        "scott_bandwidth_m": bw,
+        "paper_scott_bandwidth_m": PAPER_SCOTT_BANDWIDTH,
+        "bandwidth_ratio_to_paper": {k: bw[k] / PAPER_SCOTT_BANDWIDTH[k] for k in bw},
+        "target_ranges_m": {axis: [float(targets[:, i].min()), float(targets[:, i].max())]
+                            for i, axis in enumerate("xyz")},
+        "peak_r_pt": {"mean": float(peak_r.mean()), "min": float(peak_r.min()), "max": float(peak_r.max())},
+        "alignment_angle_deg_at_mid_hold": {"mean": float(align.mean()), "min": float(align.min()),
+                                            "max": float(align.max())},
+        "peak_wrist_speed_mps": {"mean": float(speeds.mean()), "min": float(speeds.min()),
+                                 "max": float(speeds.max())},
+    }
+
+
+def synthesize_dataset(
+    out: str | os.PathLike,
+    seed: int = 0,
+    config: SynthConfig = SynthConfig(),
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:
+    """Generate, mirror and write the dataset; return its manifest.
+
+    The originals are ``train_000 … train_051`` (and ``test_000 …``); each has a ``_mirror`` twin.
+    """
+    rng = np.random.default_rng(seed)
+    generator = PointingGenerator(config)
+    drawn = generator.sample_targets(rng)
+    num_train = config.num_left + config.num_right
+    entries = []
+    for i, (target, hand, facts) in enumerate(drawn):
+        split, index = ("train", i) if i < num_train else ("test", i - num_train)
+        clip = generator.make_clip(target, hand, facts, rng)
+        clip.params["seed"] = seed
+        name = f"{split}_{index:03d}"
+        entries.append((f"{name}.npz", clip, split, {"mirror_of": None}))
+        entries.append((f"{name}_mirror.npz", mirror_clip(clip), split, {"mirror_of": f"{name}.npz"}))
+        if progress:
+            progress(i + 1, len(drawn))
+    train = [c for _, c, s, _ in entries if s == "train"]
+    manifest = {
+        "format": "pointing-amp-dataset",
+        "format_version": 1,
+        "source": "synthetic",
+        "note": "SYNTHETIC pointing motions from pointing-amp's procedural generator; not motion capture, "
+                "not the data of Deichler et al. (2023).",
+        "generator": GENERATOR_VERSION,
+        "seed": seed,
+        "config": _jsonable(dataclasses.asdict(config)),
+        "calibration": calibration_report(train),
+    }
+    write_dataset(Path(out), entries, manifest)
+    return {**manifest, "clips": [e[0] for e in entries]}

@@ -1,0 +1,32 @@
+"""pointing-amp: learning to generate pointing gestures with AMP on MuJoCo (Deichler et al. 2023, reproduced)."""
+
+from setuptools import find_packages, setup
+
+setup(
+    name="pointing-amp",
+    version="0.1.0",
+    description="Physically simulated humanoids that learn to point: AMP on rsl-rl + MuJoCo, evaluation and studies",
+    long_description=open("README.md", encoding="utf-8").read(),
+    long_description_content_type="text/markdown",
+    python_requires=">=3.10",
+    packages=find_packages(include=["pointing_task*", "rsl_amp*", "motions*", "experiments*"]),
+    package_data={"motions": ["synthetic/*.npz", "synthetic/*.json", "bvh_maps/*.yaml"]},
+    install_requires=[
+        # torch: install torch==2.13.0 (the CPU wheel) *before* this package; see README.
+        "torch>=2.6",
+        "rsl-rl-lib>=5.5,<6",
+        "mujoco>=3.3",
+        "mink>=1.3",
+        "qpsolvers[daqp]>=4.0",
+        "gymnasium>=1.0",
+        "numpy>=1.26",
+        "scipy>=1.11",
+        "scikit-learn>=1.4",
+        "pandas>=2.0",
+        "matplotlib>=3.8",
+        "pyyaml>=6.0",
+        "tqdm>=4.66",
+    ],
+    extras_require={"test": ["pytest>=8"]},
+    entry_points={"console_scripts": ["pointing = experiments.cli:main"]},
+)
