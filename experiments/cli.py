@@ -1,0 +1,131 @@
+"""The ``pointing`` command line.
+
+Subcommands (this layer is the only one that imports every package):
+
+    pointing data synth --seed S --out DIR      generate the synthetic dataset
+    pointing data import-bvh FILE --target X Y Z [--hand right|left] [--map MAP.yaml] [--out FILE.npz]
+    pointing data figures DIR --out FILE        dataset figures (PDF or PNG)
+    pointing data validate DIR                  check every clip of a dataset folder
+
+Errors print one line ``pointing: error: ...`` and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+EXIT_USAGE = 2
+
+
+class CommandError(Exception):
+    """A user-facing failure: printed as one line, exit status 2."""
+
+
+def _progress(label: str):
+    def report(done: int, total: int) -> None:
+        if done == total or done % max(1, total // 10) == 0:
+            print(f"{label}: {done}/{total}", file=sys.stderr, flush=True)
+    return report
+
+
+def cmd_synth(args: argparse.Namespace) -> None:
+    from motions.generator import SynthConfig
+    from motions.synth_dataset import synthesize_dataset
+
+    if args.seed < 0:
+        raise CommandError(f"--seed must be a non-negative integer, got {args.seed}")
+    manifest = synthesize_dataset(args.out, seed=args.seed, config=SynthConfig(),
+                                  progress=_progress("generating clips"))
+    cal = manifest["calibration"]
+    bw = cal["scott_bandwidth_m"]
+    paper = cal["paper_scott_bandwidth_m"]
+    print(f"wrote {len(manifest['clips'])} clips to {args.out} (seed {args.seed}; SYNTHETIC data)")
+    print("Scott bandwidth of the {} training targets (m): ".format(cal["num_train_clips"]) +
+          ", ".join(f"{k} {bw[k]:.3f} (paper {paper[k]:.2f}, {100 * (bw[k] / paper[k] - 1):+.0f}%)"
+                    for k in ("lateral", "height", "depth")))
+    print(f"peak r_pt per clip: mean {cal['peak_r_pt']['mean']:.3f} (max possible 0.632); "
+          f"peak wrist speed {cal['peak_wrist_speed_mps']['min']:.2f}–{cal['peak_wrist_speed_mps']['max']:.2f} m/s")
+
+
+def cmd_import_bvh(args: argparse.Namespace) -> None:
+    from motions.bvh import retarget_bvh
+    from motions.clip import save_clip
+
+    clip = retarget_bvh(args.file, target=args.target, hand=args.hand, map_path=args.map, up=args.up,
+                        scale=args.scale)
+    out = Path(args.out) if args.out else Path(Path(args.file).stem + ".npz")
+    save_clip(clip, out)
+    print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps, {clip.hand} hand, target "
+          f"{[round(float(v), 3) for v in clip.target]} m, phase bounds {clip.phase_bounds.tolist()}")
+
+
+def cmd_figures(args: argparse.Namespace) -> None:
+    from motions.dataset import load_dataset
+    from motions.figures import dataset_figures
+
+    if Path(args.out).suffix.lower() not in (".pdf", ".png", ".svg"):
+        raise CommandError(f"--out must end in .pdf, .png or .svg, got {args.out}")
+    dataset_figures(load_dataset(args.dir), args.out)
+    print(f"wrote {args.out}")
+
+
+def cmd_validate(args: argparse.Namespace) -> None:
+    from motions.dataset import load_dataset
+
+    ds = load_dataset(args.dir)
+    counts = {s: ds.splits.count(s) for s in ("train", "test")}
+    print(json.dumps({"dir": str(args.dir), "clips": len(ds.clips), **counts,
+                      "source": ds.manifest.get("source")}))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pointing", description="pointing-amp: pointing gestures with AMP")
+    sub = parser.add_subparsers(dest="command", required=True)
+    data = sub.add_parser("data", help="motion data: generate, import, inspect").add_subparsers(
+        dest="data_command", required=True)
+
+    p = data.add_parser("synth", help="generate the synthetic pointing dataset")
+    p.add_argument("--seed", type=int, default=0, help="random seed (0 gives the shipped dataset)")
+    p.add_argument("--out", required=True, help="output dataset folder")
+    p.set_defaults(func=cmd_synth)
+
+    p = data.add_parser("import-bvh", help="retarget a BVH pointing clip onto the humanoid")
+    p.add_argument("file", help="the BVH file")
+    p.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
+                   help="pointing target in the BVH file's coordinates and units")
+    p.add_argument("--hand", choices=("right", "left"), help="pointing hand (default: the wrist that moves most)")
+    p.add_argument("--map", help="joint-map YAML (keypoint: BVH joint); default: try Motive and CMU naming")
+    p.add_argument("--up", choices=("y", "z"), default="y", help="the file's up axis (default y)")
+    p.add_argument("--scale", type=float, help="file units → metres (default: from the skeleton height)")
+    p.add_argument("--out", help="output clip (.npz); default <file stem>.npz here")
+    p.set_defaults(func=cmd_import_bvh)
+
+    p = data.add_parser("figures", help="accuracy/speed profiles and target scatter of a dataset")
+    p.add_argument("dir", help="dataset folder")
+    p.add_argument("--out", required=True, help="output figure (.pdf, .png or .svg)")
+    p.set_defaults(func=cmd_figures)
+
+    p = data.add_parser("validate", help="check every clip of a dataset folder against the format")
+    p.add_argument("dir", help="dataset folder")
+    p.set_defaults(func=cmd_validate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from motions.bvh import BVHError
+    from motions.clip import ClipFormatError
+
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (CommandError, ClipFormatError, BVHError, FileExistsError, FileNotFoundError) as e:
+        print(f"pointing: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

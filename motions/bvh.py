@@ -1,0 +1,372 @@
+"""BVH reading and retargeting of real pointing mocap onto our humanoid, in the clip format.
+
+Reading: the standard BVH grammar (HIERARCHY with ROOT/JOINT/End Site, OFFSET, CHANNELS; MOTION with
+Frames and Frame Time); rotation channels compose in the order listed (intrinsic), positions add to
+the offset. Retargeting (``retarget_bvh``):
+
+1. world joint positions by BVH forward kinematics, converted to our axes (z up, facing +x, left +y)
+   from the file's up axis and the facing of its first frame, and to metres (``scale``);
+2. per frame, a *direction-preserving* target skeleton: starting at the pelvis, each keypoint is
+   placed at its parent plus our segment length along the BVH segment direction, so the arm's
+   directions, and hence the pointing angle, carry over whatever the actor's proportions;
+3. mink IK on the full-body model (free root), warm-started frame to frame, meets those targets.
+
+Joint maps (YAML, keypoint → BVH joint; ``<joint>/end`` names the joint's End Site) ship for Motive
+and CMU naming (``motions/bvh_maps``); the importer picks the one that fits or takes ``map_path``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+from pathlib import Path
+
+import mink
+import numpy as np
+import yaml
+
+from motions.clip import Clip
+from motions.humanoid import build_model, keypoint_names
+from motions.kinematics import full_body_kinematics, full_body_qpos_names
+
+MAP_DIR = Path(__file__).resolve().parent / "bvh_maps"
+REQUIRED_ROLES = ("pelvis", "chest", "head", "right_shoulder", "right_elbow", "right_wrist",
+                  "left_shoulder", "left_elbow", "left_wrist")
+PARENT = {
+    "spine": "pelvis", "chest": "spine", "neck": "chest", "head": "neck",
+    **{f"{s}_{k}": f"{s}_{p}" for s in ("right", "left") for k, p in
+       (("elbow", "shoulder"), ("wrist", "elbow"), ("index_tip", "wrist"), ("knee", "hip"),
+        ("ankle", "knee"), ("toe", "ankle"))},
+    **{f"{s}_shoulder": "chest" for s in ("right", "left")},
+    **{f"{s}_hip": "pelvis" for s in ("right", "left")},
+}
+"""Parent keypoint of each keypoint in the retargeting tree (pelvis is the root)."""
+ROLE_COST = {"pelvis": 1.0, "spine": 0.3, "chest": 0.5, "neck": 0.3, "head": 0.3}
+"""IK position cost per keypoint; arm and leg keypoints default to 1.0."""
+
+
+class BVHError(ValueError):
+    """A BVH file cannot be read or does not map onto the humanoid."""
+
+
+@dataclasses.dataclass
+class BVHJoint:
+    name: str
+    parent: int
+    offset: np.ndarray
+    channels: list[str]
+    end_offset: np.ndarray | None = None
+
+
+@dataclasses.dataclass
+class BVH:
+    joints: list[BVHJoint]
+    frame_time: float
+    motion: np.ndarray
+    """(T, total channels) raw channel values (degrees, file units)."""
+
+    def joint_index(self, name: str) -> int:
+        for i, j in enumerate(self.joints):
+            if j.name == name:
+                return i
+        raise KeyError(name)
+
+
+def parse_bvh(text: str, where: str = "BVH") -> BVH:
+    """Parse BVH text; raises :class:`BVHError` saying what is malformed."""
+    tokens = text.split()
+    pos = 0
+
+    def take() -> str:
+        nonlocal pos
+        if pos >= len(tokens):
+            raise BVHError(f"{where}: unexpected end of file")
+        pos += 1
+        return tokens[pos - 1]
+
+    def expect(word: str) -> None:
+        got = take()
+        if got != word:
+            raise BVHError(f"{where}: expected {word!r}, found {got!r}")
+
+    def floats(n: int) -> np.ndarray:
+        try:
+            return np.array([float(take()) for _ in range(n)])
+        except ValueError:
+            raise BVHError(f"{where}: expected {n} numbers near token {pos}") from None
+
+    expect("HIERARCHY")
+    joints: list[BVHJoint] = []
+
+    def parse_joint(parent: int) -> None:
+        name = take()
+        expect("{")
+        expect("OFFSET")
+        joint = BVHJoint(name, parent, floats(3), [])
+        joints.append(joint)
+        index = len(joints) - 1
+        while True:
+            word = take()
+            if word == "CHANNELS":
+                n = int(take())
+                joint.channels = [take() for _ in range(n)]
+            elif word == "JOINT":
+                parse_joint(index)
+            elif word == "End":
+                expect("Site")
+                expect("{")
+                expect("OFFSET")
+                joint.end_offset = floats(3)
+                expect("}")
+            elif word == "}":
+                return
+            else:
+                raise BVHError(f"{where}: unexpected {word!r} in joint {name!r}")
+
+    expect("ROOT")
+    parse_joint(-1)
+    expect("MOTION")
+    expect("Frames:")
+    num_frames = int(take())
+    expect("Frame")
+    expect("Time:")
+    frame_time = float(take())
+    width = sum(len(j.channels) for j in joints)
+    values = tokens[pos:]
+    if len(values) != num_frames * width:
+        raise BVHError(f"{where}: MOTION has {len(values)} numbers, expected Frames {num_frames} × "
+                       f"{width} channels = {num_frames * width}")
+    if num_frames < 2 or not frame_time > 0:
+        raise BVHError(f"{where}: need at least 2 frames and a positive Frame Time")
+    for j in joints:
+        bad = [c for c in j.channels if c not in
+               ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")]
+        if bad:
+            raise BVHError(f"{where}: joint {j.name!r} has unknown channel(s) {bad}")
+    return BVH(joints, frame_time, np.array(values, dtype=np.float64).reshape(num_frames, width))
+
+
+def _axis_rotations(axis: str, angles_deg: np.ndarray) -> np.ndarray:
+    a = np.radians(angles_deg)
+    c, s = np.cos(a), np.sin(a)
+    one, zero = np.ones_like(a), np.zeros_like(a)
+    rows = {"X": [one, zero, zero, zero, c, -s, zero, s, c],
+            "Y": [c, zero, s, zero, one, zero, -s, zero, c],
+            "Z": [c, -s, zero, s, c, zero, zero, zero, one]}[axis]
+    return np.stack(rows, axis=-1).reshape(a.shape + (3, 3))
+
+
+def bvh_positions(bvh: BVH) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """World positions per frame of every joint and every End Site (file axes and units), (T, 3)."""
+    T = bvh.motion.shape[0]
+    col = 0
+    rotations: list[np.ndarray] = []
+    positions: list[np.ndarray] = []
+    joints, ends = {}, {}
+    for j in bvh.joints:
+        local_t = np.tile(j.offset, (T, 1))
+        local_r = np.tile(np.eye(3), (T, 1, 1))
+        for ch in j.channels:
+            values = bvh.motion[:, col]
+            col += 1
+            if ch.endswith("position"):
+                local_t[:, "XYZ".index(ch[0])] += values
+            else:
+                local_r = local_r @ _axis_rotations(ch[0], values)
+        if j.parent < 0:
+            rot, p = local_r, local_t
+        else:
+            parent_r, parent_p = rotations[j.parent], positions[j.parent]
+            rot = parent_r @ local_r
+            p = parent_p + np.einsum("tij,tj->ti", parent_r, local_t)
+        rotations.append(rot)
+        positions.append(p)
+        joints[j.name] = p
+        if j.end_offset is not None:
+            ends[j.name] = p + rot @ j.end_offset
+    return joints, ends
+
+
+def _normalise_name(name: str) -> str:
+    """Drop a Motive asset prefix ("Skeleton_Hip", "Actor:Hip") for matching."""
+    return re.split(r"[:|]", name)[-1].split("_", 1)[-1] if re.search(r"[:_|]", name) else name
+
+
+def load_joint_map(path: str | os.PathLike) -> dict[str, str]:
+    """A joint map YAML: {keypoint: BVH joint name or '<joint>/end'}."""
+    data = yaml.safe_load(Path(path).read_text())
+    if not isinstance(data, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
+        raise BVHError(f"{path}: a joint map is a YAML mapping of keypoint name → BVH joint name")
+    unknown = sorted(set(data) - set(keypoint_names("full_body")))
+    if unknown:
+        raise BVHError(f"{path}: unknown keypoint(s) {unknown}; valid: {list(keypoint_names('full_body'))}")
+    return data
+
+
+def resolve_joint_map(bvh: BVH, joint_map: dict[str, str] | None, where: str) -> dict[str, tuple[str, bool]]:
+    """Match a map to the file: {keypoint: (BVH joint, is End Site)}; try the shipped maps if None."""
+    names = {_normalise_name(j.name): j.name for j in bvh.joints}
+    with_end = {_normalise_name(j.name) for j in bvh.joints if j.end_offset is not None}
+    candidates = [("--map", joint_map)] if joint_map is not None else \
+        [(p.stem, load_joint_map(p)) for p in sorted(MAP_DIR.glob("*.yaml"))]
+    report = []
+    for label, m in candidates:
+        resolved, missing = {}, []
+        for key, joint in m.items():
+            base, end = (joint[:-4], True) if joint.endswith("/end") else (joint, False)
+            base = _normalise_name(base)
+            if base in names and (not end or base in with_end):
+                resolved[key] = (names[base], end)
+            else:
+                missing.append(f"{key}←{joint}")
+        lacking_roles = [r for r in REQUIRED_ROLES if r not in resolved]
+        if not lacking_roles:
+            return resolved
+        report.append(f"{label}: missing {', '.join(missing)}")
+    raise BVHError(f"{where}: no joint map fits this skeleton (joints: {sorted(names.values())}). "
+                   f"Required keypoints {list(REQUIRED_ROLES)}; " + "; ".join(report) +
+                   ". Pass --map MAP.yaml with keypoint: joint lines.")
+
+
+def _to_our_axes(points: dict[str, np.ndarray], up: str) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation (3, 3) and origin (3,) taking file coordinates to ours, from the first frame."""
+    up_vec = np.eye(3)["xyz".index(up)]
+    left = points["left_shoulder"][0] - points["right_shoulder"][0]
+    left = left - (left @ up_vec) * up_vec
+    if np.linalg.norm(left) < 1e-9:
+        raise BVHError("cannot tell the facing: the shoulders are vertically aligned in frame 0")
+    left /= np.linalg.norm(left)
+    forward = np.cross(left, up_vec)
+    rotation = np.stack([forward, left, up_vec])  # rows: our x, y, z in file coordinates
+    origin = points["pelvis"][0] - (points["pelvis"][0] @ up_vec) * up_vec
+    return rotation, origin
+
+
+def retarget_bvh(
+    path: str | os.PathLike,
+    target: np.ndarray,
+    hand: str | None = None,
+    map_path: str | os.PathLike | None = None,
+    up: str = "y",
+    scale: float | None = None,
+    iterations_per_frame: int = 20,
+) -> Clip:
+    """Import a BVH pointing clip.
+
+    Args:
+        path: the BVH file.
+        target: (3,) the pointing target in the file's coordinates and units.
+        hand: the pointing hand; inferred (the wrist that travels farther) when None.
+        map_path: a joint-map YAML; by default the shipped Motive and CMU maps are tried.
+        up: the file's up axis, ``"y"`` (Motive, most BVH) or ``"z"``.
+        scale: file units → metres; by default from the skeleton height (≥ 3 units: centimetres).
+        iterations_per_frame: IK iterations per frame (warm-started).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise BVHError(f"{path}: no such file")
+    if up not in ("y", "z"):
+        raise BVHError(f"up must be 'y' or 'z', got {up!r}")
+    bvh = parse_bvh(path.read_text(errors="replace"), str(path))
+    joint_map = resolve_joint_map(bvh, load_joint_map(map_path) if map_path else None, str(path))
+    joints, ends = bvh_positions(bvh)
+    points = {k: (ends if end else joints)[name] for k, (name, end) in joint_map.items()}
+    rotation, origin = _to_our_axes(points, up)
+    up_index = "xyz".index(up)
+    height_units = float(np.max(points["head"][0][up_index]) -
+                         min(p[0][up_index] for p in joints.values()))
+    if scale is None:
+        scale = 0.01 if height_units >= 3.0 else 1.0
+    convert = lambda p: (np.asarray(p) - origin) @ rotation.T * scale  # noqa: E731
+    points = {k: convert(v) for k, v in points.items()}
+    target_ours = convert(np.asarray(target, dtype=np.float64))
+
+    if hand is None:
+        travel = {s: np.linalg.norm(points[f"{s}_wrist"] - points[f"{s}_wrist"][0], axis=1).max()
+                  for s in ("right", "left")}
+        hand = max(travel, key=travel.get)
+    if hand not in ("right", "left"):
+        raise BVHError(f"hand must be 'right' or 'left', got {hand!r}")
+
+    qpos = _solve_retarget(points, iterations_per_frame)
+    fk = full_body_kinematics()
+    keypoints = fk.keypoints(qpos)
+    wrist = keypoints[:, fk.keypoint_names.index(f"{hand}_wrist")]
+    params = {
+        "importer": "bvh-direction-retarget-1",
+        "file": path.name, "joint_map": {k: v[0] + ("/end" if v[1] else "") for k, v in joint_map.items()},
+        "up": up, "scale": scale, "target_file_coordinates": [float(v) for v in target],
+        "iterations_per_frame": iterations_per_frame,
+    }
+    return Clip(
+        fps=1.0 / bvh.frame_time, qpos=qpos.astype(np.float32).astype(np.float64),
+        qpos_names=full_body_qpos_names(), keypoints=keypoints, keypoint_names=fk.keypoint_names,
+        target=target_ours, hand=hand, phase_bounds=detect_phase_bounds(wrist), mirrored=False,
+        source=f"bvh:{path.stem}", params=params,
+    )
+
+
+def detect_phase_bounds(wrist: np.ndarray, low: float = 0.1, high: float = 0.9) -> np.ndarray:
+    """[raise_start, hold_start, retract_start, end] from the wrist's displacement from frame 0.
+
+    raise/end: first/last frame beyond ``low`` of the peak displacement; hold/retract: first/last
+    frame beyond ``high`` of it (the paper parsed its recordings by displacement peaks too).
+    """
+    d = np.linalg.norm(wrist - wrist[0], axis=1)
+    if d.max() <= 1e-6:
+        return np.array([0, 0, len(d) - 1, len(d) - 1])
+    above_low = np.flatnonzero(d > low * d.max())
+    above_high = np.flatnonzero(d > high * d.max())
+    return np.array([above_low[0], above_high[0], above_high[-1], above_low[-1]], dtype=np.int64)
+
+
+def _solve_retarget(points: dict[str, np.ndarray], iterations: int) -> np.ndarray:
+    """Per-frame IK to the direction-preserving target skeleton; returns (T, 37) qpos."""
+    model = build_model("full_body")
+    fk = full_body_kinematics()
+    rest = fk.keypoints(model.qpos0)[0]
+    rest_of = {n: rest[i] for i, n in enumerate(fk.keypoint_names)}
+    T = next(iter(points.values())).shape[0]
+    wanted = {k for k in PARENT if k in points or k in ("spine", "neck")}
+    order = ["pelvis"]
+    while len(order) <= len(wanted):  # parents before children
+        order += sorted(k for k in wanted if k not in order and PARENT[k] in order)
+
+    def source_of(key: str) -> str | None:
+        """The nearest mapped ancestor-or-self of a keypoint (to take directions from)."""
+        while key is not None and key not in points:
+            key = PARENT.get(key)
+        return key
+
+    tasks = {k: mink.FrameTask(k, "site", position_cost=ROLE_COST.get(k, 1.0), orientation_cost=0.0)
+             for k in order}
+    posture = mink.PostureTask(model, cost=1e-3)
+    posture.set_target(model.qpos0)
+    limits = [mink.ConfigurationLimit(model)]
+    cfg = mink.Configuration(model)
+    cfg.update(model.qpos0.copy())
+    out = np.empty((T, model.nq))
+    for t in range(T):
+        goal = {"pelvis": points["pelvis"][t]}
+        for k in order[1:]:
+            parent = PARENT[k]
+            a, b = source_of(parent), (k if k in points else None)
+            length = np.linalg.norm(rest_of[k] - rest_of[parent])
+            if b is None or a is None or a == b:
+                direction = rest_of[k] - rest_of[parent]  # unmapped: keep our rest offset
+            else:
+                direction = points[b][t] - points[a][t]
+            norm = np.linalg.norm(direction)
+            goal[k] = goal[parent] + (length * direction / norm if norm > 1e-9 else 0.0)
+        for k, task in tasks.items():
+            task.set_target(mink.SE3.from_translation(goal[k]))
+        for _ in range(iterations if t else 5 * iterations):
+            v = mink.solve_ik(cfg, list(tasks.values()) + [posture], dt=0.1, solver="daqp",
+                              damping=1e-3, limits=limits)
+            cfg.integrate_inplace(v, 0.1)
+        out[t] = cfg.q
+    quat = out[:, 3:7]
+    out[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    return out
+

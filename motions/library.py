@@ -1,0 +1,179 @@
+"""The motion library: clips in flat arrays for vectorised sampling, interpolation and AMP features.
+
+Used by the environment (reference state initialisation, reference targets) and by the AMP expert
+sampler (``sample_expert_pairs``); both get their features from :mod:`motions.features`.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from motions.clip import Clip
+from motions.dataset import DEFAULT_DATASET, load_dataset
+from motions.features import KEY_KEYPOINTS, HumanoidState, amp_pair_features
+from motions.humanoid import EMBODIMENTS, build_model, hinge_names
+from motions.kinematics import full_body_qpos_names
+from motions.mirror import mirror_clip
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (..., 4) quaternions (w, x, y, z)."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ], axis=-1)
+
+
+def quat_slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical interpolation of (N, 4) unit quaternions at fractions (N,)."""
+    dot = np.sum(a * b, axis=-1)
+    b = np.where(dot[:, None] < 0, -b, b)
+    dot = np.abs(dot)
+    omega = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin = np.sin(omega)
+    small = sin < 1e-6
+    wa = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) / np.where(small, 1.0, sin))
+    wb = np.where(small, t, np.sin(t * omega) / np.where(small, 1.0, sin))
+    out = wa[:, None] * a + wb[:, None] * b
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def clip_velocities(clip: Clip) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finite-difference velocities of a clip: root linear (T, 3) and angular (T, 3), both world
+    frame, and hinge velocities (T, nq − 7)."""
+    dt = 1.0 / clip.fps
+    q = clip.qpos
+    quat = q[:, 3:7].copy()
+    flip = np.cumsum(np.r_[0, np.sum(quat[1:] * quat[:-1], axis=1) < 0]) % 2 == 1
+    quat[flip] *= -1.0  # sign-continuous so the derivative is smooth
+    dquat = np.gradient(quat, dt, axis=0)
+    conj = quat * np.array([1.0, -1.0, -1.0, -1.0])
+    ang = 2.0 * quat_multiply(dquat, conj)[:, 1:]
+    return np.gradient(q[:, :3], dt, axis=0), ang, np.gradient(q[:, 7:], dt, axis=0)
+
+
+class MotionLibrary:
+    """Clips of one embodiment, stacked for batch sampling.
+
+    Args:
+        clips: the clips (full-body qpos, as in the clip format).
+        embodiment: ``"upper_body"`` or ``"full_body"``: which hinges and key keypoints to expose.
+        add_mirrors: also add every clip's mirror (for datasets that are not mirrored yet).
+    """
+
+    def __init__(self, clips: Sequence[Clip], embodiment: str = "upper_body", add_mirrors: bool = False):
+        if embodiment not in EMBODIMENTS:
+            raise ValueError(f"unknown embodiment {embodiment!r}; expected one of {EMBODIMENTS}")
+        clips = list(clips)
+        if not clips:
+            raise ValueError("a motion library needs at least one clip")
+        if add_mirrors:
+            clips = clips + [mirror_clip(c) for c in clips]
+        self.clips = clips
+        self.embodiment = embodiment
+        names = full_body_qpos_names()
+        self.joint_names = hinge_names(build_model(embodiment))
+        joint_cols = np.array([names.index(n) for n in self.joint_names])
+        self.key_names = KEY_KEYPOINTS[embodiment]
+
+        lengths = np.array([c.num_frames for c in clips])
+        self.clip_start = np.r_[0, np.cumsum(lengths)[:-1]]
+        self.clip_frames = lengths
+        self.clip_fps = np.array([c.fps for c in clips], dtype=np.float64)
+        self.clip_duration = (lengths - 1) / self.clip_fps
+        self.targets = np.array([c.target for c in clips])
+        self.hands = [c.hand for c in clips]
+
+        root_pos, root_quat, lin, ang, jpos, jvel, keys = [], [], [], [], [], [], []
+        for c in clips:
+            v_lin, v_ang, v_joint = clip_velocities(c)
+            root_pos.append(c.qpos[:, :3])
+            root_quat.append(c.qpos[:, 3:7])
+            lin.append(v_lin)
+            ang.append(v_ang)
+            jpos.append(c.qpos[:, joint_cols])
+            jvel.append(v_joint[:, joint_cols - 7])
+            keys.append(c.keypoints[:, [c.keypoint_names.index(k) for k in self.key_names]])
+        cat = lambda xs: np.concatenate(xs, axis=0)  # noqa: E731
+        self._root_pos, self._root_quat = cat(root_pos), cat(root_quat)
+        self._lin_vel, self._ang_vel = cat(lin), cat(ang)
+        self._joint_pos, self._joint_vel = cat(jpos), cat(jvel)
+        self._key_pos = cat(keys)
+
+    @classmethod
+    def from_dataset(cls, root: str | os.PathLike = DEFAULT_DATASET, split: str = "train",
+                     embodiment: str = "upper_body", clip_indices: Sequence[int] | None = None) -> "MotionLibrary":
+        """Load a dataset split (optionally a subset of its clips, e.g. one target cluster)."""
+        clips = load_dataset(root).split(split)
+        if clip_indices is not None:
+            clips = [clips[i] for i in clip_indices]
+        return cls(clips, embodiment)
+
+    @property
+    def num_clips(self) -> int:
+        return len(self.clips)
+
+    def sample_clips(self, n: int, rng: np.random.Generator, weights: np.ndarray | None = None) -> np.ndarray:
+        """(n,) clip indices, uniform or by ``weights``."""
+        p = None if weights is None else np.asarray(weights, dtype=np.float64) / np.sum(weights)
+        return rng.choice(self.num_clips, size=n, p=p)
+
+    def sample_times(self, clip_ids: np.ndarray, rng: np.random.Generator, end_margin: float = 0.0) -> np.ndarray:
+        """(n,) times uniform in [0, duration − end_margin] of each clip, seconds."""
+        span = np.maximum(self.clip_duration[clip_ids] - end_margin, 0.0)
+        return rng.uniform(0.0, 1.0, size=len(clip_ids)) * span
+
+    def phase(self, clip_ids: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """(n,) normalised time t / T_clip in [0, 1]."""
+        return np.clip(times / self.clip_duration[clip_ids], 0.0, 1.0)
+
+    def _frames(self, clip_ids: np.ndarray, times: np.ndarray):
+        clip_ids = np.asarray(clip_ids)
+        f = np.clip(np.asarray(times, dtype=np.float64), 0.0, self.clip_duration[clip_ids]) * self.clip_fps[clip_ids]
+        i0 = np.minimum(np.floor(f).astype(np.int64), self.clip_frames[clip_ids] - 1)
+        i1 = np.minimum(i0 + 1, self.clip_frames[clip_ids] - 1)
+        alpha = f - i0
+        base = self.clip_start[clip_ids]
+        return base + i0, base + i1, alpha
+
+    def state(self, clip_ids: np.ndarray, times: np.ndarray) -> HumanoidState:
+        """Interpolated states (numpy, float64) of clips at times (seconds); times are clamped."""
+        a, b, w = self._frames(clip_ids, times)
+        lerp = lambda x: x[a] + (x[b] - x[a]) * w.reshape((-1,) + (1,) * (x.ndim - 1))  # noqa: E731
+        return HumanoidState(
+            root_pos=lerp(self._root_pos),
+            root_quat=quat_slerp(self._root_quat[a], self._root_quat[b], w),
+            root_lin_vel=lerp(self._lin_vel),
+            root_ang_vel=lerp(self._ang_vel),
+            joint_pos=lerp(self._joint_pos),
+            joint_vel=lerp(self._joint_vel),
+            key_pos=lerp(self._key_pos),
+        )
+
+    def sample_expert_pairs(self, n: int, dt: float, rng: np.random.Generator,
+                            device: str | torch.device = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
+        """Expert transitions for the discriminator.
+
+        Args:
+            n: number of pairs.
+            dt: time between the two frames, seconds (the control step).
+            rng: random generator.
+            device: torch device of the result.
+
+        Returns:
+            features (n, 2F) float32 from :func:`motions.features.amp_pair_features`, and the phase of
+            s_t (n,) float32.
+        """
+        clip_ids = self.sample_clips(n, rng)
+        t = self.sample_times(clip_ids, rng, end_margin=dt)
+        feats = amp_pair_features(self.state(clip_ids, t), self.state(clip_ids, t + dt)).to(device)
+        phase = torch.as_tensor(self.phase(clip_ids, t), dtype=torch.float32, device=device)
+        return feats, phase
