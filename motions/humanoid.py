@@ -29,7 +29,6 @@ left/right symmetric and :mod:`motions.mirror` can mirror any configuration by a
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 
 import mujoco
@@ -251,17 +250,16 @@ def build_spec(embodiment: str = "upper_body") -> mujoco.MjSpec:
     return spec
 
 
-@functools.lru_cache(maxsize=None)
-def _compiled_xml(embodiment: str) -> str:
+def build_model(embodiment: str = "upper_body") -> mujoco.MjModel:
+    """A fresh compiled ``MjModel`` of the embodiment (a new object each call, ~ms)."""
+    return build_spec(embodiment).compile()
+
+
+def model_xml(embodiment: str = "upper_body") -> str:
+    """MJCF text of the embodiment (for viewers and inspection; numbers rounded by MuJoCo's writer)."""
     spec = build_spec(embodiment)
     spec.compile()
     return spec.to_xml()
-
-
-def build_model(embodiment: str = "upper_body") -> mujoco.MjModel:
-    """A fresh compiled ``MjModel`` of the embodiment (cached source, new object each call)."""
-    _check_embodiment(embodiment)
-    return mujoco.MjModel.from_xml_string(_compiled_xml(embodiment))
 
 
 def hinge_names(model: mujoco.MjModel) -> tuple[str, ...]:

@@ -1,0 +1,80 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from motions.clip import ClipFormatError, clip_to_arrays, load_clip, save_clip, validate_arrays
+
+
+@pytest.fixture()
+def clip(shipped):
+    return shipped.clips[0]
+
+
+def test_round_trip_and_deterministic_bytes(clip, tmp_path):
+    save_clip(clip, tmp_path / "a.npz")
+    save_clip(clip, tmp_path / "b.npz")
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    back = load_clip(tmp_path / "a.npz")
+    np.testing.assert_array_equal(back.qpos, clip.qpos)
+    np.testing.assert_array_equal(back.keypoints, clip.keypoints)
+    assert (back.hand, back.source, back.mirrored) == (clip.hand, clip.source, clip.mirrored)
+    assert back.params == clip.params
+    assert not list(tmp_path.glob(".*tmp"))  # no temp files left behind
+
+
+def _broken(clip, **changes):
+    a = clip_to_arrays(clip)
+    for k, v in changes.items():
+        if v is None:
+            del a[k]
+        else:
+            a[k] = v
+    return a
+
+
+@pytest.mark.parametrize("change,needle", [
+    ({"qpos": None}, "missing field(s) ['qpos']"),
+    ({"fps": np.array(-30.0)}, "fps"),
+    ({"hand": np.array("both")}, "hand"),
+    ({"source": np.array("mocap")}, "source"),
+    ({"phase_bounds": np.array([10, 5, 20, 30])}, "phase_bounds"),
+    ({"target": np.array([1.0, 2.0])}, "target"),
+    ({"mirrored": np.array(1)}, "mirrored"),
+    ({"params": np.array("{not json")}, "params"),
+    ({"format_version": np.array(99)}, "format_version"),
+])
+def test_schema_errors_name_the_field(clip, change, needle):
+    with pytest.raises(ClipFormatError, match=None) as e:
+        validate_arrays(_broken(clip, **change), "x.npz")
+    assert needle in str(e.value) and str(e.value).startswith("x.npz")
+
+
+def test_keypoint_errors(clip):
+    a = clip_to_arrays(clip)
+    a["keypoints"] = a["keypoints"][:, :-1]
+    with pytest.raises(ClipFormatError, match="keypoints must be"):
+        validate_arrays(a)
+    names = list(clip.keypoint_names)
+    names[names.index("right_elbow")] = "r_elbow"
+    with pytest.raises(ClipFormatError, match=r"lacks required keypoint\(s\) \['right_elbow'\]"):
+        validate_arrays(_broken(clip, keypoint_names=np.array(names)))
+    bad = clip.qpos.copy()
+    bad[3, 4] = np.nan
+    with pytest.raises(ClipFormatError, match="qpos contains NaN"):
+        validate_arrays(_broken(clip, qpos=bad))
+
+
+def test_save_refuses_invalid_and_writes_nothing(clip, tmp_path):
+    bad = dataclasses.replace(clip, hand="middle")
+    with pytest.raises(ClipFormatError):
+        save_clip(bad, tmp_path / "bad.npz")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_load_errors(tmp_path):
+    with pytest.raises(ClipFormatError, match="no such clip"):
+        load_clip(tmp_path / "none.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(ClipFormatError, match="not a readable"):
+        load_clip(tmp_path / "junk.npz")
