@@ -1,0 +1,46 @@
+"""One tiny end-to-end run of the real ``pointing`` command line (subprocesses)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+FIXTURE = Path(__file__).parent / "fixtures" / "point_right_cmu.bvh"
+
+
+def pointing(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "experiments.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def test_data_pipeline_end_to_end(tmp_path):
+    out = tmp_path / "ds"
+    r = pointing("data", "synth", "--seed", 3, "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert "SYNTHETIC" in r.stdout and "Scott bandwidth" in r.stdout
+    assert "generating clips: 62/62" in r.stderr  # progress is shown
+    r = pointing("data", "validate", out)
+    assert r.returncode == 0 and json.loads(r.stdout)["clips"] == 124
+    r = pointing("data", "figures", out, "--out", tmp_path / "fig.png")
+    assert r.returncode == 0 and (tmp_path / "fig.png").stat().st_size > 10_000
+    r = pointing("data", "import-bvh", FIXTURE, "--target", -18, 138, 200, "--out", tmp_path / "bvh.npz")
+    assert r.returncode == 0 and "right hand" in r.stdout and (tmp_path / "bvh.npz").is_file()
+
+
+def test_bad_input_gives_one_line_and_status_2(tmp_path):
+    cases = [
+        ("data", "figures", tmp_path, "--out", tmp_path / "f.pdf"),          # not a dataset
+        ("data", "figures", tmp_path, "--out", tmp_path / "f.txt"),          # bad extension
+        ("data", "import-bvh", tmp_path / "none.bvh", "--target", 0, 0, 0),  # missing file
+        ("data", "synth", "--seed", -1, "--out", tmp_path / "x"),
+    ]
+    for args in cases:
+        r = pointing(*args)
+        assert r.returncode == 2, args
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("pointing: error: "), r.stderr
+    (tmp_path / "keep").mkdir()
+    (tmp_path / "keep" / "precious.txt").write_text("x")
+    r = pointing("data", "synth", "--out", tmp_path / "keep")
+    assert r.returncode == 2 and (tmp_path / "keep" / "precious.txt").read_text() == "x"
+    assert not (tmp_path / "f.pdf").exists()

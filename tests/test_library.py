@@ -1,0 +1,78 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from motions.features import KEY_KEYPOINTS, amp_feature_size, amp_frame_features, amp_pair_features
+from motions.library import MotionLibrary, quat_multiply
+
+
+@pytest.fixture(scope="module")
+def library(shipped):
+    return MotionLibrary(shipped.split("train"), "upper_body")
+
+
+def test_sampling_and_interpolation(library):
+    rng = np.random.default_rng(0)
+    ids = library.sample_clips(64, rng)
+    times = library.sample_times(ids, rng)
+    assert np.all(times >= 0) and np.all(times <= library.clip_duration[ids])
+    clip = library.clips[3]
+    joint_cols = [clip.qpos_names.index(n) for n in library.joint_names]
+    at_frames = library.state(np.full(3, 3), np.array([0.0, 10 / clip.fps, 11 / clip.fps]))
+    np.testing.assert_allclose(at_frames.joint_pos, clip.qpos[[0, 10, 11]][:, joint_cols], atol=1e-12)
+    mid = library.state(np.array([3]), np.array([10.5 / clip.fps]))
+    np.testing.assert_allclose(mid.joint_pos[0], clip.qpos[[10, 11]][:, joint_cols].mean(0), atol=1e-12)
+    assert library.phase(np.array([3, 3]), np.array([0.0, 1e9])).tolist() == [0.0, 1.0]
+
+
+def test_expert_pairs(library):
+    feats, phase = library.sample_expert_pairs(256, 1 / 30, np.random.default_rng(1))
+    size = amp_feature_size(len(library.joint_names), len(KEY_KEYPOINTS["upper_body"]))
+    assert feats.shape == (256, 2 * size) and feats.dtype == torch.float32
+    assert torch.isfinite(feats).all() and ((phase >= 0) & (phase <= 1)).all()
+    again, _ = library.sample_expert_pairs(256, 1 / 30, np.random.default_rng(1))
+    assert torch.equal(feats, again)
+
+
+def test_velocities_match_finite_differences(library):
+    clip = library.clips[0]
+    a = library.state(np.array([0]), np.array([1.0]))
+    b = library.state(np.array([0]), np.array([1.0 + 1 / clip.fps]))
+    fd = (b.joint_pos - a.joint_pos) * clip.fps
+    np.testing.assert_allclose(a.joint_vel, fd, atol=0.2)
+
+
+def _state(yaw=0.0):
+    half = yaw / 2
+    q = np.array([[math.cos(half), 0, 0, math.sin(half)]])
+    rot = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]])
+    return (np.array([[1.0, 2.0, 0.9]]), q, (rot @ [0.5, 0, 0])[None], np.array([[0, 0, 0.3]]),
+            np.array([[0.1, -0.2]]), np.array([[1.0, 2.0]]), (np.array([[1.0, 2.0, 0.9]]) + (rot @ [0.3, 0, 0.5]))[None])
+
+
+def test_frame_features_hand_computed():
+    from motions.features import HumanoidState
+
+    f = amp_frame_features(HumanoidState(*_state(0.0)))[0].numpy()
+    # height 0.9 | tilt: x axis (1,0,0), z axis (0,0,1) | lin vel (0.5,0,0) | ang vel (0,0,0.3)
+    # | joints 0.1 −0.2 | joint vel 1 2 | key (0.3, 0, 0.5)
+    expected = [0.9, 1, 0, 0, 0, 0, 1, 0.5, 0, 0, 0, 0, 0.3, 0.1, -0.2, 1, 2, 0.3, 0, 0.5]
+    np.testing.assert_allclose(f, expected, atol=1e-6)
+
+
+def test_features_are_heading_invariant():
+    from motions.features import HumanoidState
+
+    a = amp_frame_features(HumanoidState(*_state(0.0)))
+    b = amp_frame_features(HumanoidState(*_state(1.1)))
+    torch.testing.assert_close(a, b, atol=1e-5, rtol=0)
+    pair = amp_pair_features(HumanoidState(*_state(0.0)), HumanoidState(*_state(0.3)))
+    assert pair.shape == (1, 40)
+
+
+def test_quaternion_product():
+    i = np.array([0.0, 1, 0, 0])
+    j = np.array([0.0, 0, 1, 0])
+    np.testing.assert_allclose(quat_multiply(i, j), [0, 0, 0, 1])  # i·j = k
