@@ -87,6 +87,14 @@ def _array_bytes(arr: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
+def default_mode(directory: bool = False) -> int:
+    """Permissions a plain ``open``/``mkdir`` would give under the current umask (temp files and
+    folders are created private, 0600/0700; what we rename into place should not stay so)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return (0o777 if directory else 0o666) & ~umask
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write to a temp file beside ``path`` and rename, so no reader sees a half-written file."""
     path = Path(path)
@@ -95,6 +103,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        os.chmod(tmp, default_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motions.clip import Clip, ClipFormatError, atomic_write_bytes, load_clip, save_clip
+from motions.clip import Clip, ClipFormatError, atomic_write_bytes, default_mode, load_clip, save_clip
 
 MANIFEST = "manifest.json"
 SPLITS = ("train", "test")
@@ -71,6 +71,7 @@ def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, di
             records.append({"file": name, "split": split, "hand": clip.hand, "mirrored": clip.mirrored,
                             "target": [float(v) for v in clip.target], "num_frames": clip.num_frames, **extra})
         write_manifest(tmp, {**manifest, "clips": records})
+        os.chmod(tmp, default_mode(directory=True))
         if out.exists():
             old = out.with_name(f".{out.name}.old")
             shutil.rmtree(old, ignore_errors=True)

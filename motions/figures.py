@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from motions.clip import default_mode
 from motions.dataset import Dataset
 from motions.reward import R_PT_MAX, pointing_reward
 
@@ -91,6 +92,7 @@ def dataset_figures(dataset: Dataset, out: str | os.PathLike, include_mirrored: 
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=110)
+        os.chmod(tmp, default_mode())
         os.replace(tmp, out)
     finally:
         Path(tmp).unlink(missing_ok=True)

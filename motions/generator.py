@@ -291,7 +291,7 @@ class PointingGenerator:
         mid_hold = (phase_bounds[1] + phase_bounds[2]) // 2
         params = {
             "generator": GENERATOR_VERSION,
-            "config": _jsonable(dataclasses.asdict(c)),
+            "config": jsonable(dataclasses.asdict(c)),
             "target_facts": facts,
             "reach_m": reach,
             "forearm_weight": forearm_weight,
@@ -311,16 +311,16 @@ class PointingGenerator:
         return Clip(
             fps=fps, qpos=qpos, qpos_names=full_body_qpos_names(), keypoints=keypoints,
             keypoint_names=names_kp, target=target, hand=hand, phase_bounds=phase_bounds,
-            mirrored=False, source="synthetic", params=_jsonable(params),
+            mirrored=False, source="synthetic", params=jsonable(params),
         )
 
 
-def _jsonable(x):
+def jsonable(x):
     """Plain JSON types (tuples → lists, numpy scalars → Python)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.generic):
         return x.item()
     return x

@@ -11,7 +11,7 @@ import numpy as np
 from scipy.stats import gaussian_kde
 
 from motions.dataset import write_dataset
-from motions.generator import GENERATOR_VERSION, PointingGenerator, SynthConfig, _jsonable
+from motions.generator import GENERATOR_VERSION, PointingGenerator, SynthConfig, jsonable
 from motions.mirror import mirror_clip
 
 PAPER_SCOTT_BANDWIDTH = {"lateral": 0.80, "height": 0.36, "depth": 0.35}
@@ -86,7 +86,7 @@ def synthesize_dataset(
                 "not the data of Deichler et al. (2023).",
         "generator": GENERATOR_VERSION,
         "seed": seed,
-        "config": _jsonable(dataclasses.asdict(config)),
+        "config": jsonable(dataclasses.asdict(config)),
         "calibration": calibration_report(train),
     }
     write_dataset(Path(out), entries, manifest)

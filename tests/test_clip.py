@@ -3,7 +3,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from motions.clip import ClipFormatError, clip_to_arrays, load_clip, save_clip, validate_arrays
+from motions.clip import ClipFormatError, clip_to_arrays, default_mode, load_clip, save_clip, validate_arrays
 
 
 @pytest.fixture()
@@ -21,6 +21,7 @@ def test_round_trip_and_deterministic_bytes(clip, tmp_path):
     assert (back.hand, back.source, back.mirrored) == (clip.hand, clip.source, clip.mirrored)
     assert back.params == clip.params
     assert not list(tmp_path.glob(".*tmp"))  # no temp files left behind
+    assert (tmp_path / "a.npz").stat().st_mode & 0o777 == default_mode()  # not the temp file's 0600
 
 
 def _broken(clip, **changes):
