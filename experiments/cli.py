@@ -55,7 +55,7 @@ def cmd_import_bvh(args: argparse.Namespace) -> None:
     from motions.clip import save_clip
 
     clip = retarget_bvh(args.file, target=args.target, hand=args.hand, map_path=args.map, up=args.up,
-                        scale=args.scale)
+                        scale=args.scale, progress=_progress("retargeting frames"))
     out = Path(args.out) if args.out else Path(Path(args.file).stem + ".npz")
     save_clip(clip, out)
     print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps, {clip.hand} hand, target "
@@ -119,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     from motions.clip import ClipFormatError
 
     args = build_parser().parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
     try:
         args.func(args)
     except (CommandError, ClipFormatError, BVHError, FileExistsError, FileNotFoundError) as e:

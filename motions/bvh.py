@@ -21,6 +21,7 @@ import dataclasses
 import os
 import re
 from pathlib import Path
+from typing import Callable
 
 import mink
 import numpy as np
@@ -251,6 +252,7 @@ def retarget_bvh(
     up: str = "y",
     scale: float | None = None,
     iterations_per_frame: int = 20,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Clip:
     """Import a BVH pointing clip.
 
@@ -262,6 +264,7 @@ def retarget_bvh(
         up: the file's up axis, ``"y"`` (Motive, most BVH) or ``"z"``.
         scale: file units → metres; by default from the skeleton height (≥ 3 units: centimetres).
         iterations_per_frame: IK iterations per frame (warm-started).
+        progress: called with (frames done, total) while retargeting.
     """
     path = Path(path)
     if not path.is_file():
@@ -289,7 +292,7 @@ def retarget_bvh(
     if hand not in ("right", "left"):
         raise BVHError(f"hand must be 'right' or 'left', got {hand!r}")
 
-    qpos = _solve_retarget(points, iterations_per_frame)
+    qpos = _solve_retarget(points, iterations_per_frame, progress)
     fk = full_body_kinematics()
     keypoints = fk.keypoints(qpos)
     wrist = keypoints[:, fk.keypoint_names.index(f"{hand}_wrist")]
@@ -321,7 +324,8 @@ def detect_phase_bounds(wrist: np.ndarray, low: float = 0.1, high: float = 0.9) 
     return np.array([above_low[0], above_high[0], above_high[-1], above_low[-1]], dtype=np.int64)
 
 
-def _solve_retarget(points: dict[str, np.ndarray], iterations: int) -> np.ndarray:
+def _solve_retarget(points: dict[str, np.ndarray], iterations: int,
+                    progress: Callable[[int, int], None] | None = None) -> np.ndarray:
     """Per-frame IK to the direction-preserving target skeleton; returns (T, 37) qpos."""
     model = build_model("full_body")
     fk = full_body_kinematics()
@@ -366,6 +370,8 @@ def _solve_retarget(points: dict[str, np.ndarray], iterations: int) -> np.ndarra
                               damping=1e-3, limits=limits)
             cfg.integrate_inplace(v, 0.1)
         out[t] = cfg.q
+        if progress:
+            progress(t + 1, T)
     quat = out[:, 3:7]
     out[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
     return out

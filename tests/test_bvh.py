@@ -67,3 +67,23 @@ def test_malformed_files(tmp_path, mutate, needle):
     bad.write_text(mutate(FIXTURE.read_text()))
     with pytest.raises(BVHError, match=needle):
         retarget_bvh(bad, target=[0, 0, 0])
+
+
+def test_motive_naming_is_recognised(tmp_path):
+    import re
+
+    motive = {"Hips": "Hip", "LowerBack": "Ab", "Spine": "Spine2", "Spine1": "Chest", "Neck": "Neck",
+              "Head": "Head", "RightShoulder": "RShoulder", "RightArm": "RUArm", "RightForeArm": "RFArm",
+              "RightHand": "RHand", "RightHandIndex1": "RIndex1", "LeftShoulder": "LShoulder",
+              "LeftArm": "LUArm", "LeftForeArm": "LFArm", "LeftHand": "LHand", "LeftHandIndex1": "LIndex1",
+              "RightUpLeg": "RThigh", "RightLeg": "RShin", "RightFoot": "RFoot", "RightToeBase": "RToe",
+              "LeftUpLeg": "LThigh", "LeftLeg": "LShin", "LeftFoot": "LFoot", "LeftToeBase": "LToe"}
+    text = FIXTURE.read_text()
+    for cmu, name in motive.items():
+        text = re.sub(rf"\b{cmu}\b", f"Skeleton_{name}", text)
+    path = tmp_path / "motive.bvh"
+    path.write_text(text)
+    clip = retarget_bvh(path, target=[-18, 138, 200])
+    assert clip.params["joint_map"]["right_elbow"] == "Skeleton_RFArm"
+    r = pointing_reward(clip.keypoint("right_elbow"), clip.keypoint("right_wrist"), clip.target)
+    assert r[4] > 0.6
