@@ -49,6 +49,15 @@ def write_manifest(root: Path, manifest: dict) -> None:
     atomic_write_bytes(Path(root) / MANIFEST, text.encode())
 
 
+def check_output_folder(out: str | os.PathLike) -> None:
+    """Refuse a destination that is a file or a non-empty folder that is not a dataset."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"{out} exists and is a file; --out must be a folder")
+    if out.exists() and any(out.iterdir()) and not (out / MANIFEST).is_file():
+        raise FileExistsError(f"{out} exists and is not a dataset folder (no {MANIFEST}); choose an empty --out")
+
+
 def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, dict]], manifest: dict) -> Path:
     """Write a dataset folder as a whole: built in a temp folder, then renamed into place.
 
@@ -58,8 +67,7 @@ def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, di
         manifest: top-level manifest fields (``clips`` is filled in here).
     """
     out = Path(out)
-    if out.exists() and any(out.iterdir()) and not (out / MANIFEST).is_file():
-        raise FileExistsError(f"{out} exists and is not a dataset folder (no {MANIFEST}); choose an empty --out")
+    check_output_folder(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
     try:

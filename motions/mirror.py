@@ -61,10 +61,16 @@ def mirror_keypoints(keypoints: np.ndarray, names: tuple[str, ...]) -> np.ndarra
     return mirror_points(np.asarray(keypoints)[:, perm])
 
 
+MIRROR_NOTE = "mirrored clip: geometric entries of params (aim_point, target_facts) describe the unmirrored original"
+
+
 def mirror_clip(clip: Clip) -> Clip:
     """The clip's mirror image (pointing with the other hand at the reflected target)."""
     if tuple(clip.qpos_names) != full_body_qpos_names():
         raise ValueError("mirror_clip needs full-body qpos in the clip format's column order")
+    params = {k: v for k, v in clip.params.items() if k != "mirror_note"}
+    if not clip.mirrored:
+        params["mirror_note"] = MIRROR_NOTE
     return dataclasses.replace(
         clip,
         qpos=mirror_qpos(clip.qpos),
@@ -72,5 +78,5 @@ def mirror_clip(clip: Clip) -> Clip:
         target=mirror_points(clip.target),
         hand="left" if clip.hand == "right" else "right",
         mirrored=not clip.mirrored,
-        params=dict(clip.params),
+        params=params,
     )

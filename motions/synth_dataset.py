@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 from scipy.stats import gaussian_kde
 
-from motions.dataset import write_dataset
+from motions.dataset import check_output_folder, write_dataset
 from motions.generator import GENERATOR_VERSION, PointingGenerator, SynthConfig, jsonable
 from motions.mirror import mirror_clip
 
@@ -63,6 +63,7 @@ def synthesize_dataset(
 
     The originals are ``train_000 … train_051`` (and ``test_000 …``); each has a ``_mirror`` twin.
     """
+    check_output_folder(out)  # before minutes of work, not after
     rng = np.random.default_rng(seed)
     generator = PointingGenerator(config)
     drawn = generator.sample_targets(rng)

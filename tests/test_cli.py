@@ -33,6 +33,7 @@ def test_bad_input_gives_one_line_and_status_2(tmp_path):
         ("data", "figures", tmp_path, "--out", tmp_path / "f.txt"),          # bad extension
         ("data", "import-bvh", tmp_path / "none.bvh", "--target", 0, 0, 0),  # missing file
         ("data", "synth", "--seed", -1, "--out", tmp_path / "x"),
+        ("data", "synth", "--out", FIXTURE),                                 # --out is a file
     ]
     for args in cases:
         r = pointing(*args)

@@ -11,6 +11,7 @@ def test_mirror_twice_is_identity(shipped):
     np.testing.assert_array_equal(twice.keypoints, clip.keypoints)
     np.testing.assert_array_equal(twice.target, clip.target)
     assert (twice.hand, twice.mirrored) == (clip.hand, clip.mirrored)
+    assert twice.params == clip.params and "mirror_note" in mirror_clip(clip).params
 
 
 def test_mirrored_keypoints_equal_fk_of_mirrored_qpos(shipped):
