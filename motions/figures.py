@@ -3,13 +3,13 @@ dominant vs non-dominant hand, and a 3-D scatter of the targets."""
 
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from motions.clip import default_mode
+from motions.clip import atomic_write_bytes
 from motions.dataset import Dataset
 from motions.reward import R_PT_MAX, pointing_reward
 
@@ -87,14 +87,10 @@ def dataset_figures(dataset: Dataset, out: str | os.PathLike, include_mirrored: 
     fig.tight_layout()
 
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=out.suffix)
-    os.close(fd)
+    buf = io.BytesIO()
     try:
-        fig.savefig(tmp, dpi=110)
-        os.chmod(tmp, default_mode())
-        os.replace(tmp, out)
+        fig.savefig(buf, format=out.suffix.lstrip(".").lower(), dpi=110)
     finally:
-        Path(tmp).unlink(missing_ok=True)
         plt.close(fig)
+    atomic_write_bytes(out, buf.getvalue())
     return summary

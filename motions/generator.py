@@ -28,8 +28,8 @@ import numpy as np
 from motions.clip import Clip
 from motions.humanoid import PELVIS_HEIGHT, build_model, hinge_names
 from motions.kinematics import full_body_kinematics, full_body_qpos_names
-from motions.pointing_ik import PointingIK, angle_between
-from motions.reward import pointing_reward
+from motions.pointing_ik import PointingIK
+from motions.reward import angle_between, pointing_reward
 
 GENERATOR_VERSION = "synthetic-pointing-1"
 

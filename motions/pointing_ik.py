@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from motions.humanoid import build_model, hinge_names
+from motions.reward import angle_between
 
 ARM_DOF_SUFFIXES = ("shoulder_x", "shoulder_y", "shoulder_z", "elbow", "wrist_x", "wrist_y")
 FINGERTIP_TOLERANCE = 1e-3  # metres; the fingertip task is met to this before the solve stops
@@ -43,14 +44,6 @@ class PointingPose:
     """Angle between eye → fingertip and eye → target, degrees (0 when the rule is met)."""
     iterations: int
     """IK iterations used."""
-
-
-def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angle between vectors, radians, broadcasting over leading axes (..., 3)."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    cross = np.linalg.norm(np.cross(a, b), axis=-1)
-    return np.arctan2(cross, np.sum(a * b, axis=-1))
 
 
 class PointingIK:

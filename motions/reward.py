@@ -18,6 +18,13 @@ def _is_torch(x) -> bool:
     return type(x).__module__.startswith("torch")
 
 
+def angle_between(a, b) -> np.ndarray:
+    """Angle between vectors, radians, as atan2(|a × b|, a · b), broadcasting over (..., 3) numpy."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
 def pointing_angle(elbow, wrist, target):
     """∠(V_HT, V_EH), radians: between wrist → target and elbow → wrist. Broadcasts over (..., 3).
 
@@ -30,9 +37,8 @@ def pointing_angle(elbow, wrist, target):
         v_eh = wrist - elbow
         v_ht = target - wrist
         return torch.atan2(torch.linalg.norm(torch.cross(v_ht, v_eh, dim=-1), dim=-1), (v_ht * v_eh).sum(-1))
-    v_eh = np.asarray(wrist, dtype=np.float64) - np.asarray(elbow, dtype=np.float64)
-    v_ht = np.asarray(target, dtype=np.float64) - np.asarray(wrist, dtype=np.float64)
-    return np.arctan2(np.linalg.norm(np.cross(v_ht, v_eh), axis=-1), np.sum(v_ht * v_eh, axis=-1))
+    wrist = np.asarray(wrist, dtype=np.float64)
+    return angle_between(np.asarray(target, dtype=np.float64) - wrist, wrist - np.asarray(elbow, dtype=np.float64))
 
 
 def pointing_reward(elbow, wrist, target):
