@@ -4,6 +4,7 @@ Subcommands (this layer is the only one that imports every package):
 
     pointing data synth --seed S --out DIR      generate the synthetic dataset
     pointing data import-bvh FILE --target X Y Z [--hand right|left] [--map MAP.yaml] [--out FILE.npz]
+    pointing data clusters DIR                  (re)compute the dataset's target clusters
     pointing data figures DIR --out FILE        dataset figures (PDF or PNG)
     pointing data validate DIR                  check every clip of a dataset folder
 
@@ -34,11 +35,12 @@ def _progress(label: str):
 def cmd_synth(args: argparse.Namespace) -> None:
     from motions.generator import SynthConfig
     from motions.synth_dataset import synthesize_dataset
+    from pointing_task.clusters import cluster_files
 
     if args.seed < 0:
         raise CommandError(f"--seed must be a non-negative integer, got {args.seed}")
     manifest = synthesize_dataset(args.out, seed=args.seed, config=SynthConfig(),
-                                  progress=_progress("generating clips"))
+                                  progress=_progress("generating clips"), extra_files=cluster_files)
     cal = manifest["calibration"]
     bw = cal["scott_bandwidth_m"]
     paper = cal["paper_scott_bandwidth_m"]
@@ -48,6 +50,24 @@ def cmd_synth(args: argparse.Namespace) -> None:
                     for k in ("lateral", "height", "depth")))
     print(f"peak r_pt per clip: mean {cal['peak_r_pt']['mean']:.3f} (max possible 0.632); "
           f"peak wrist speed {cal['peak_wrist_speed_mps']['min']:.2f}–{cal['peak_wrist_speed_mps']['max']:.2f} m/s")
+    _print_clusters(args.out)
+
+
+def _print_clusters(root) -> None:
+    from pointing_task.clusters import load_clusters
+
+    clusters = load_clusters(root)
+    print("target clusters (MeanShift, Scott bandwidth): " + "; ".join(
+        f"{key}: {p.num_clusters} (bandwidth {p.bandwidth_m:.3f} m)" if p.num_clusters > 1 else f"{key}: 1"
+        for key, p in clusters.partitions.items()))
+
+
+def cmd_clusters(args: argparse.Namespace) -> None:
+    from pointing_task.clusters import write_clusters
+
+    path = write_clusters(args.dir)
+    print(f"wrote {path}")
+    _print_clusters(args.dir)
 
 
 def cmd_import_bvh(args: argparse.Namespace) -> None:
@@ -103,6 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output clip (.npz); default <file stem>.npz here")
     p.set_defaults(func=cmd_import_bvh)
 
+    p = data.add_parser("clusters", help="(re)compute a dataset's target clusters (clusters.json)")
+    p.add_argument("dir", help="dataset folder")
+    p.set_defaults(func=cmd_clusters)
+
     p = data.add_parser("figures", help="accuracy/speed profiles and target scatter of a dataset")
     p.add_argument("dir", help="dataset folder")
     p.add_argument("--out", required=True, help="output figure (.pdf, .png or .svg)")
@@ -117,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from motions.bvh import BVHError
     from motions.clip import ClipFormatError
+    from pointing_task.clusters import ClusterError
 
     args = build_parser().parse_args(argv)
     import torch
@@ -124,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
     try:
         args.func(args)
-    except (CommandError, ClipFormatError, BVHError, FileExistsError, FileNotFoundError) as e:
+    except (CommandError, ClipFormatError, BVHError, ClusterError, FileExistsError, FileNotFoundError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     return 0

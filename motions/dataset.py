@@ -58,13 +58,15 @@ def check_output_folder(out: str | os.PathLike) -> None:
         raise FileExistsError(f"{out} exists and is not a dataset folder (no {MANIFEST}); choose an empty --out")
 
 
-def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, dict]], manifest: dict) -> Path:
+def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, dict]], manifest: dict,
+                  extra_files: dict[str, bytes] | None = None) -> Path:
     """Write a dataset folder as a whole: built in a temp folder, then renamed into place.
 
     Args:
         out: destination folder (replaced if it exists and holds a dataset, refused otherwise).
         entries: (file name, clip, split, extra manifest fields) per clip.
         manifest: top-level manifest fields (``clips`` is filled in here).
+        extra_files: more files of the folder, name → bytes (e.g. the task layer's ``clusters.json``).
     """
     out = Path(out)
     check_output_folder(out)
@@ -79,6 +81,10 @@ def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, di
             records.append({"file": name, "split": split, "hand": clip.hand, "mirrored": clip.mirrored,
                             "target": [float(v) for v in clip.target], "num_frames": clip.num_frames, **extra})
         write_manifest(tmp, {**manifest, "clips": records})
+        for name, data in (extra_files or {}).items():
+            if name == MANIFEST or "/" in name or name.startswith("."):
+                raise ValueError(f"extra dataset file name {name!r} is not allowed")
+            atomic_write_bytes(tmp / name, data)
         os.chmod(tmp, default_mode(directory=True))
         if out.exists():
             old = out.with_name(f".{out.name}.old")

@@ -58,10 +58,13 @@ def synthesize_dataset(
     seed: int = 0,
     config: SynthConfig = SynthConfig(),
     progress: Callable[[int, int], None] | None = None,
+    extra_files: Callable[[list], dict[str, bytes]] | None = None,
 ) -> dict:
     """Generate, mirror and write the dataset; return its manifest.
 
     The originals are ``train_000 … train_051`` (and ``test_000 …``); each has a ``_mirror`` twin.
+    ``extra_files(entries)`` may add files computed from the clips (the CLI adds the task layer's
+    target clusters); they are written inside the same atomic folder write.
     """
     check_output_folder(out)  # before minutes of work, not after
     rng = np.random.default_rng(seed)
@@ -90,5 +93,5 @@ def synthesize_dataset(
         "config": jsonable(dataclasses.asdict(config)),
         "calibration": calibration_report(train),
     }
-    write_dataset(Path(out), entries, manifest)
+    write_dataset(Path(out), entries, manifest, extra_files(entries) if extra_files else None)
     return {**manifest, "clips": [e[0] for e in entries]}

@@ -58,7 +58,9 @@ def test_generator_is_deterministic(tmp_path):
 
 
 def test_shipped_dataset_is_reproduced_byte_for_byte(tmp_path, shipped):
-    synthesize_dataset(tmp_path / "ds", seed=0)
+    from pointing_task.clusters import cluster_files  # what `pointing data synth` adds
+
+    synthesize_dataset(tmp_path / "ds", seed=0, extra_files=cluster_files)
     names = sorted(p.name for p in shipped.root.iterdir() if not p.name.startswith("."))
     assert names == sorted(p.name for p in (tmp_path / "ds").iterdir())
     for name in names:
