@@ -2,6 +2,7 @@
 
 Subcommands (this layer is the only one that imports every package):
 
+    pointing tasks [--json]                     the registered pointing tasks (clips, target ranges)
     pointing data synth --seed S --out DIR      generate the synthetic dataset
     pointing data import-bvh FILE --target X Y Z [--hand right|left] [--map MAP.yaml] [--out FILE.npz]
     pointing data clusters DIR                  (re)compute the dataset's target clusters
@@ -101,11 +102,45 @@ def cmd_validate(args: argparse.Namespace) -> None:
                       "source": ds.manifest.get("source")}))
 
 
+def cmd_tasks(args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from pointing_task.clusters import load_clusters
+    from pointing_task.registry import get_task, list_tasks
+
+    clusters = load_clusters(args.dataset)
+    rows = []
+    for task_id in list_tasks():
+        cfg = get_task(task_id).make_cfg()
+        idx = (np.arange(len(clusters.train_files)) if cfg.cluster is None
+               else clusters.partition(cfg.num_clusters).clip_indices(cfg.cluster))
+        t = clusters.train_targets[idx]
+        rows.append({"task": task_id, "clips": int(len(idx)),
+                     **{f"{a}_m": [round(float(t[:, i].min()), 2), round(float(t[:, i].max()), 2)]
+                        for i, a in enumerate("xyz")},
+                     "description": get_task(task_id).description})
+    if args.json:
+        print(json.dumps(rows, indent=1))
+        return
+    print(f"{'task':26s} {'clips':>5s}  {'x range (m)':>13s}  {'y range (m)':>13s}  {'z range (m)':>13s}  description")
+    for r in rows:
+        rng = "  ".join(f"{r[a + '_m'][0]:6.2f}–{r[a + '_m'][1]:<6.2f}" for a in "xyz")
+        print(f"{r['task']:26s} {r['clips']:5d}  {rng}  {r['description']}")
+    print(f"targets of the training clips of {args.dataset}; each episode adds a uniform 20 cm cube offset")
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from motions.dataset import DEFAULT_DATASET
+
     parser = argparse.ArgumentParser(prog="pointing", description="pointing-amp: pointing gestures with AMP")
     sub = parser.add_subparsers(dest="command", required=True)
     data = sub.add_parser("data", help="motion data: generate, import, inspect").add_subparsers(
         dest="data_command", required=True)
+
+    p = sub.add_parser("tasks", help="list the registered pointing tasks")
+    p.add_argument("--dataset", default=str(DEFAULT_DATASET), help="dataset folder (default: the shipped one)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=cmd_tasks)
 
     p = data.add_parser("synth", help="generate the synthetic pointing dataset")
     p.add_argument("--seed", type=int, default=0, help="random seed (0 gives the shipped dataset)")

@@ -35,68 +35,87 @@ KEY_KEYPOINTS = {
 
 
 class HumanoidState(NamedTuple):
-    """A batch of humanoid states (torch tensors, or numpy arrays converted by the functions).
+    """A batch of humanoid states (numpy arrays; CPU torch tensors are accepted and converted).
 
     Shapes: N states, D hinges of the embodiment, K key keypoints.
     """
 
-    root_pos: torch.Tensor
+    root_pos: np.ndarray
     """(N, 3) pelvis position, world metres."""
-    root_quat: torch.Tensor
+    root_quat: np.ndarray
     """(N, 4) pelvis orientation, unit quaternion (w, x, y, z), world."""
-    root_lin_vel: torch.Tensor
+    root_lin_vel: np.ndarray
     """(N, 3) pelvis linear velocity, world m/s."""
-    root_ang_vel: torch.Tensor
+    root_ang_vel: np.ndarray
     """(N, 3) pelvis angular velocity, world rad/s."""
-    joint_pos: torch.Tensor
+    joint_pos: np.ndarray
     """(N, D) hinge angles, rad."""
-    joint_vel: torch.Tensor
+    joint_vel: np.ndarray
     """(N, D) hinge velocities, rad/s."""
-    key_pos: torch.Tensor
+    key_pos: np.ndarray
     """(N, K, 3) key keypoint positions, world metres."""
+    root_rot: np.ndarray | None = None
+    """(N, 3, 3) pelvis rotation matrix, if the caller has it (the simulator does); else computed
+    from ``root_quat``."""
 
 
-def as_torch_state(state: HumanoidState, device: str | torch.device = "cpu") -> HumanoidState:
-    """Convert every field to a float32 tensor on ``device``."""
-    return HumanoidState(*(torch.as_tensor(np.asarray(v) if not torch.is_tensor(v) else v,
-                                           dtype=torch.float32, device=device) for v in state))
+def quat_to_matrix(q):
+    """(..., 4) unit quaternions (w, x, y, z) → (..., 3, 3) rotation matrices (numpy or torch)."""
+    if torch.is_tensor(q):
+        return torch.from_numpy(quat_to_matrix(q.detach().cpu().numpy())).to(q)
+    q = np.asarray(q, dtype=np.float64)
+    w, x, y, z = (q[..., i] for i in range(4))
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - w * z)
+    out[..., 0, 2] = 2 * (x * z + w * y)
+    out[..., 1, 0] = 2 * (x * y + w * z)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - w * x)
+    out[..., 2, 0] = 2 * (x * z - w * y)
+    out[..., 2, 1] = 2 * (y * z + w * x)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
 
 
-def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
-    """(..., 4) unit quaternions (w, x, y, z) → (..., 3, 3) rotation matrices."""
-    w, x, y, z = q.unbind(-1)
-    return torch.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    ], dim=-1).reshape(q.shape[:-1] + (3, 3))
-
-
-def heading_rotation(rot: torch.Tensor) -> torch.Tensor:
+def heading_rotation(rot: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotations → (..., 3, 3) world-to-heading-frame rotations (inverse yaw about z)."""
-    yaw = torch.atan2(rot[..., 1, 0], rot[..., 0, 0])
-    c, s = torch.cos(yaw), torch.sin(yaw)
-    zero, one = torch.zeros_like(c), torch.ones_like(c)
-    return torch.stack([c, s, zero, -s, c, zero, zero, zero, one], dim=-1).reshape(c.shape + (3, 3))
+    yaw = np.arctan2(rot[..., 1, 0], rot[..., 0, 0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.zeros(yaw.shape + (3, 3))
+    out[..., 0, 0] = c
+    out[..., 0, 1] = s
+    out[..., 1, 0] = -s
+    out[..., 1, 1] = c
+    out[..., 2, 2] = 1.0
+    return out
 
 
-def amp_frame_features(state: HumanoidState) -> torch.Tensor:
-    """Per-frame AMP features, (N, 13 + 2D + 3K) float32 (see the module docstring)."""
-    s = state if all(torch.is_tensor(v) for v in state) else as_torch_state(state)
-    rot = quat_to_matrix(s.root_quat)
+def _numpy(x) -> np.ndarray:
+    return x.detach().cpu().numpy() if torch.is_tensor(x) else np.asarray(x)
+
+
+def amp_frame_features(state: HumanoidState) -> np.ndarray:
+    """Per-frame AMP features, (N, 13 + 2D + 3K) float32 numpy (see the module docstring)."""
+    root_pos = _numpy(state.root_pos)
+    rot = quat_to_matrix(_numpy(state.root_quat)) if state.root_rot is None else _numpy(state.root_rot)
     to_heading = heading_rotation(rot)
-    local_rot = to_heading @ rot
-    tilt = torch.cat([local_rot[..., :, 0], local_rot[..., :, 2]], dim=-1)
-    lin_vel = (to_heading @ s.root_lin_vel.unsqueeze(-1)).squeeze(-1)
-    ang_vel = (to_heading @ s.root_ang_vel.unsqueeze(-1)).squeeze(-1)
-    rel = s.key_pos - s.root_pos.unsqueeze(-2)
-    key = torch.einsum("nij,nkj->nki", to_heading, rel).reshape(rel.shape[0], -1)
-    return torch.cat([s.root_pos[..., 2:3], tilt, lin_vel, ang_vel, s.joint_pos, s.joint_vel, key], dim=-1)
+    n = root_pos.shape[0]
+    key = _numpy(state.key_pos)
+    # Every vector that goes into the heading frame, rotated in one batched product (row vectors · Hᵀ).
+    vectors = np.concatenate([
+        rot[:, None, :, 0], rot[:, None, :, 2],  # root x and z axes: the tilt (6-D rotation) once de-yawed
+        _numpy(state.root_lin_vel)[:, None], _numpy(state.root_ang_vel)[:, None],
+        key - root_pos[:, None],
+    ], axis=1) @ np.swapaxes(to_heading, 1, 2)
+    out = np.concatenate([root_pos[:, 2:3], vectors[:, :4].reshape(n, 12), _numpy(state.joint_pos),
+                          _numpy(state.joint_vel), vectors[:, 4:].reshape(n, -1)], axis=1)
+    return out.astype(np.float32)
 
 
-def amp_pair_features(state_t: HumanoidState, state_next: HumanoidState) -> torch.Tensor:
+def amp_pair_features(state_t: HumanoidState, state_next: HumanoidState) -> np.ndarray:
     """Discriminator input for transitions (s_t, s_t+1): (N, 2F) = [features(s_t), features(s_t+1)]."""
-    return torch.cat([amp_frame_features(state_t), amp_frame_features(state_next)], dim=-1)
+    return np.concatenate([amp_frame_features(state_t), amp_frame_features(state_next)], axis=-1)
 
 
 def amp_feature_size(num_joints: int, num_keys: int) -> int:

@@ -158,6 +158,14 @@ class MotionLibrary:
             key_pos=lerp(self._key_pos),
         )
 
+    def joint_state(self, clip_ids: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n, D) interpolated hinge angles and velocities: the part of :meth:`state` a reset of a
+        welded-root character needs (cheaper)."""
+        a, b, w = self._frames(clip_ids, times)
+        w = w[:, None]
+        return (self._joint_pos[a] + (self._joint_pos[b] - self._joint_pos[a]) * w,
+                self._joint_vel[a] + (self._joint_vel[b] - self._joint_vel[a]) * w)
+
     def sample_expert_pairs(self, n: int, dt: float, rng: np.random.Generator,
                             device: str | torch.device = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
         """Expert transitions for the discriminator.
@@ -174,6 +182,6 @@ class MotionLibrary:
         """
         clip_ids = self.sample_clips(n, rng)
         t = self.sample_times(clip_ids, rng, end_margin=dt)
-        feats = amp_pair_features(self.state(clip_ids, t), self.state(clip_ids, t + dt)).to(device)
+        feats = torch.from_numpy(amp_pair_features(self.state(clip_ids, t), self.state(clip_ids, t + dt))).to(device)
         phase = torch.as_tensor(self.phase(clip_ids, t), dtype=torch.float32, device=device)
         return feats, phase

@@ -22,7 +22,11 @@ def angle_between(a, b) -> np.ndarray:
     """Angle between vectors, radians, as atan2(|a × b|, a · b), broadcasting over (..., 3) numpy."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+    a, b = np.broadcast_arrays(a, b)
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    cross_sq = (ay * bz - az * by) ** 2 + (az * bx - ax * bz) ** 2 + (ax * by - ay * bx) ** 2
+    return np.arctan2(np.sqrt(cross_sq), ax * bx + ay * by + az * bz)  # np.cross is ~5× slower here
 
 
 def pointing_angle(elbow, wrist, target):
@@ -52,7 +56,11 @@ def pointing_reward(elbow, wrist, target):
     Returns:
         (...) reward; 0.632 when the forearm points exactly at the target, 0 when exactly away.
     """
-    angle = pointing_angle(elbow, wrist, target)
+    return reward_from_angle(pointing_angle(elbow, wrist, target))
+
+
+def reward_from_angle(angle):
+    """r_pt of a pointing angle ∠(V_HT, V_EH) in radians (numpy or torch): (e^(1 − angle/π) − 1)/e."""
     theta_hat = 1.0 - angle / math.pi
     if _is_torch(angle):
         import torch

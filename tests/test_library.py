@@ -55,7 +55,7 @@ def _state(yaw=0.0):
 def test_frame_features_hand_computed():
     from motions.features import HumanoidState
 
-    f = amp_frame_features(HumanoidState(*_state(0.0)))[0].numpy()
+    f = amp_frame_features(HumanoidState(*_state(0.0)))[0]
     # height 0.9 | tilt: x axis (1,0,0), z axis (0,0,1) | lin vel (0.5,0,0) | ang vel (0,0,0.3)
     # | joints 0.1 −0.2 | joint vel 1 2 | key (0.3, 0, 0.5)
     expected = [0.9, 1, 0, 0, 0, 0, 1, 0.5, 0, 0, 0, 0, 0.3, 0.1, -0.2, 1, 2, 0.3, 0, 0.5]
@@ -67,7 +67,7 @@ def test_features_are_heading_invariant():
 
     a = amp_frame_features(HumanoidState(*_state(0.0)))
     b = amp_frame_features(HumanoidState(*_state(1.1)))
-    torch.testing.assert_close(a, b, atol=1e-5, rtol=0)
+    np.testing.assert_allclose(a, b, atol=1e-5, rtol=0)
     pair = amp_pair_features(HumanoidState(*_state(0.0)), HumanoidState(*_state(0.3)))
     assert pair.shape == (1, 40)
 

@@ -1,0 +1,134 @@
+"""Typed configuration of the pointing environment, and the target workspace."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from motions.dataset import DEFAULT_DATASET
+from motions.humanoid import EMBODIMENTS, TIMESTEP
+
+GOAL_GATES = ("hold", "none")
+"""When r_G is paid: only while the reference clip holds its point, or at every step."""
+
+WORKSPACE = {"radius_m": (0.3, 5.0), "height_m": (0.0, 3.5), "azimuth_deg": (-135.0, 135.0)}
+"""Targets the environment accepts, around the standing character (world frame, pelvis above the
+origin, facing +x): horizontal distance from the vertical axis through the pelvis, height above the
+floor, azimuth from the facing direction (+ to the left). The training targets (az ±80°, r 1.6–2.8 m,
+h 0.2–2.7 m) lie well inside it."""
+
+
+class TargetError(ValueError):
+    """A pointing target that is not finite or lies outside :data:`WORKSPACE`."""
+
+
+def validate_targets(targets: np.ndarray) -> np.ndarray:
+    """Check (N, 3) world targets against :data:`WORKSPACE`; return them as float64.
+
+    Raises:
+        TargetError: naming the first offending target and the violated range.
+    """
+    t = np.asarray(targets, dtype=np.float64)
+    if t.ndim != 2 or t.shape[1] != 3:
+        raise TargetError(f"targets must have shape (N, 3) in world metres, got {t.shape}")
+    bad = ~np.all(np.isfinite(t), axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise TargetError(f"target {i} is not finite: {t[i].tolist()}")
+    checks = (
+        ("radius_m", np.hypot(t[:, 0], t[:, 1])),
+        ("height_m", t[:, 2]),
+        ("azimuth_deg", np.degrees(np.arctan2(t[:, 1], t[:, 0]))),
+    )
+    for name, value in checks:
+        lo, hi = WORKSPACE[name]
+        out = (value < lo) | (value > hi)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise TargetError(f"target {i} {np.round(t[i], 3).tolist()} is outside the workspace: "
+                              f"{name.rsplit('_', 1)[0]} {value[i]:.3f} not in [{lo}, {hi}] "
+                              f"({name.rsplit('_', 1)[1]}); see pointing_task.config.WORKSPACE")
+    return t
+
+
+@dataclasses.dataclass
+class PointingEnvCfg:
+    """Everything that defines a pointing environment (one registered task = one of these)."""
+
+    embodiment: str = "upper_body"
+    """``"upper_body"`` (pelvis welded, 18 hinges, no contacts) or ``"full_body"`` (free root, floor)."""
+    dataset: str = str(DEFAULT_DATASET)
+    """Dataset folder whose training clips (and ``clusters.json``) the task uses."""
+    num_clusters: int | str = "natural"
+    """Which partition ``cluster`` refers to: ``"natural"`` (MeanShift count) or 1, 3, 8."""
+    cluster: int | None = None
+    """Cluster of that partition whose clips the task draws, or None for every training clip."""
+    control_hz: float = 30.0
+    """Policy rate; physics runs at 120 Hz, so 30 Hz is 4 substeps per env step."""
+    target_box_m: float = 0.20
+    """Edge of the cube, centred on the clip's target, that training targets are drawn from (paper)."""
+    phase_input: bool = True
+    """Give the policy the phase p = t / T_clip ("AMP base"); False is "AMP base no runtime"."""
+    hand_input: bool = True
+    """Give the policy the reference clip's pointing hand (+1 right, −1 left): near the midline either
+    hand is plausible, and r_G is paid for the clip's hand only."""
+    goal_gate: str = "hold"
+    """``"hold"``: r_G only while the reference clip holds its point; ``"none"``: at every step."""
+    episode_margin_s: float = 0.5
+    """Episode length = the clip's duration plus this margin, seconds."""
+    random_start_fraction: float = 0.25
+    """Fraction of resets initialised at a uniformly random time of the clip (the rest at t = 0)."""
+    fall_height_m: float = 0.6
+    """full_body: the episode ends (terminated) when the pelvis drops below this height."""
+    max_joint_speed: float = 100.0
+    """|qvel| above this (rad/s or m/s) counts as a simulation blow-up: the env is reset and counted."""
+    action_clip: float = 1.0
+    """Actions are clipped to ±this; PD target = action × max(|range|) of the joint, clamped to its range."""
+    nthread: int = 0
+    """Physics threads of ``mujoco.batch`` (0: all CPUs)."""
+    seed: int = 0
+    """Seed of clip, start-time and target sampling."""
+    device: str = "cpu"
+    """Torch device of the returned tensors."""
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step."""
+        return int(round(1.0 / (TIMESTEP * self.control_hz)))
+
+    @property
+    def step_dt(self) -> float:
+        """Seconds per control step."""
+        return self.substeps * TIMESTEP
+
+    def check(self) -> "PointingEnvCfg":
+        """Raise ValueError naming the first invalid field; return self."""
+        def bad(field: str, why: str):
+            raise ValueError(f"PointingEnvCfg.{field}: {why} (got {getattr(self, field)!r})")
+
+        if self.embodiment not in EMBODIMENTS:
+            bad("embodiment", f"must be one of {EMBODIMENTS}")
+        if not (self.num_clusters == "natural" or (isinstance(self.num_clusters, int) and self.num_clusters >= 1)):
+            bad("num_clusters", "must be 'natural' or a positive integer")
+        if self.cluster is not None and (not isinstance(self.cluster, int) or self.cluster < 0):
+            bad("cluster", "must be None or a non-negative integer")
+        ratio = 1.0 / (TIMESTEP * self.control_hz) if self.control_hz > 0 else 0.0
+        if self.control_hz <= 0 or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            bad("control_hz", f"must divide the {1 / TIMESTEP:g} Hz physics rate")
+        if not 0.0 <= self.target_box_m <= 1.0:
+            bad("target_box_m", "must be in [0, 1] metres")
+        if self.goal_gate not in GOAL_GATES:
+            bad("goal_gate", f"must be one of {GOAL_GATES}")
+        if self.episode_margin_s < 0:
+            bad("episode_margin_s", "must be ≥ 0")
+        if not 0.0 <= self.random_start_fraction <= 1.0:
+            bad("random_start_fraction", "must be in [0, 1]")
+        if self.max_joint_speed <= 0 or not math.isfinite(self.max_joint_speed):
+            bad("max_joint_speed", "must be a positive number")
+        if self.action_clip <= 0:
+            bad("action_clip", "must be positive")
+        if self.nthread < 0:
+            bad("nthread", "must be ≥ 0")
+        return self
