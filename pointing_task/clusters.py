@@ -154,8 +154,8 @@ def compute_clusters(train_files: Sequence[str], train_targets: np.ndarray,
                      requested: Sequence[int] = REQUESTED_COUNTS) -> TargetClusters:
     """The natural partition and one per requested count (see the module docstring)."""
     targets = np.asarray(train_targets, dtype=np.float64)
-    if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) < 2:
-        raise ClusterError(f"need at least 2 training targets of shape (n, 3), got {targets.shape}")
+    if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) < 4:
+        raise ClusterError(f"need at least 4 training targets of shape (n, 3) (a 3-D KDE), got {targets.shape}")
     bw = scott_bandwidth(targets)
     base = max(bw.values())
     partitions = {}

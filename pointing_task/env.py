@@ -143,7 +143,6 @@ class PointingVecEnv(VecEnv):
         self._time = np.zeros(n, dtype=np.float64)
         self._targets = np.zeros((n, 3), dtype=np.float64)
         self._amp = np.zeros((n, self.amp_dim), dtype=np.float32)
-        self._needs_reset = np.ones(n, dtype=bool)
         self._counts = {"blowups": 0, "falls": 0}
         self.reset()
 
@@ -196,10 +195,9 @@ class PointingVecEnv(VecEnv):
             half = self.cfg.target_box_m / 2
             targets = lib.targets[clip_ids] + rng.uniform(-half, half, size=(k, 3))
         b = self._batch
-        blown = self._needs_reset[ids]
-        if blown.any():  # clears MuJoCo's warning counters; other resets just overwrite the state
-            b.reset(ids=ids[blown], stage=mujoco.mjtStage.mjSTAGE_NONE)
-            self._needs_reset[ids] = False
+        # A full reset of the rows (warm start, time, warning counters): episodes are then
+        # reproducible whatever ran before in that simulation.
+        b.reset(ids=ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         qpos = self._qpos[ids]
         qvel = np.zeros((k, self.model.nv))
         if self._free_root:
@@ -297,7 +295,6 @@ class PointingVecEnv(VecEnv):
             ids = np.flatnonzero(blown)
             self._qpos[ids] = self.model.qpos0
             self._qvel[ids] = 0.0
-            self._needs_reset[ids] = True
             self._batch.forward(ids=ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
         self._amp = self._amp_features()
 

@@ -19,6 +19,13 @@ def test_data_pipeline_end_to_end(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "SYNTHETIC" in r.stdout and "Scott bandwidth" in r.stdout
     assert "generating clips: 62/62" in r.stderr  # progress is shown
+    assert "target clusters" in r.stdout and (out / "clusters.json").is_file()
+    r = pointing("data", "clusters", out)
+    assert r.returncode == 0 and "natural:" in r.stdout
+    r = pointing("tasks", "--dataset", out, "--json")
+    assert r.returncode == 0
+    tasks = {t["task"]: t for t in json.loads(r.stdout)}
+    assert tasks["Pointing-All-v0"]["clips"] == 104
     r = pointing("data", "validate", out)
     assert r.returncode == 0 and json.loads(r.stdout)["clips"] == 124
     r = pointing("data", "figures", out, "--out", tmp_path / "fig.png")
@@ -34,6 +41,7 @@ def test_bad_input_gives_one_line_and_status_2(tmp_path):
         ("data", "import-bvh", tmp_path / "none.bvh", "--target", 0, 0, 0),  # missing file
         ("data", "synth", "--seed", -1, "--out", tmp_path / "x"),
         ("data", "synth", "--out", FIXTURE),                                 # --out is a file
+        ("data", "clusters", tmp_path),                                      # not a dataset
     ]
     for args in cases:
         r = pointing(*args)

@@ -1,0 +1,227 @@
+"""The pointing VecEnv: invariants over every registered task, and the parts checked by hand."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+import pointing_task
+from motions.features import amp_frame_features
+from pointing_task.config import TargetError, WORKSPACE, PointingEnvCfg, validate_targets
+from pointing_task.env import PointingVecEnv
+from pointing_task.registry import TaskError, list_tasks, make_env_cfg, make_vec_env
+from pointing_task.rewards import R_PT_MAX, pointing_reward
+
+N = 6
+
+
+def _rollout(env, steps, seed):
+    gen = torch.Generator().manual_seed(seed)
+    out = []
+    for _ in range(steps):
+        a = 0.3 * torch.randn(env.num_envs, env.num_actions, generator=gen)
+        obs, rew, dones, extras = env.step(a)
+        out.append((obs, rew, dones, extras))
+    return out
+
+
+@pytest.mark.parametrize("task_id", list_tasks())
+def test_task_invariants(task_id):
+    env = make_vec_env(task_id, N, seed=11, nthread=1)
+    first = env.get_observations()
+    assert first["policy"].shape == (N, env.num_policy_obs) and first["critic"].shape == (N, env.num_critic_obs)
+    assert first["amp"].shape == (N, env.amp_dim)
+    clips_seen = set(env._clip.tolist())
+    steps = _rollout(env, 40, seed=3)
+    for obs, rew, dones, extras in steps:
+        for group in ("policy", "critic", "amp"):
+            assert torch.isfinite(obs[group]).all(), group
+        assert rew.shape == (N,) and torch.all(rew >= 0) and torch.all(rew <= R_PT_MAX + 1e-6)
+        assert extras["amp_obs"].shape == (N, 2 * env.amp_dim) and torch.isfinite(extras["amp_obs"]).all()
+        assert extras["time_outs"].dtype == torch.bool and torch.all(~extras["time_outs"] | dones)
+        assert torch.all((extras["amp_phase"] >= 0) & (extras["amp_phase"] <= 1))
+    # targets stay within the 20 cm cube around the clip target, inside the workspace
+    offset = env.targets - env.library.targets[env._clip]
+    assert np.all(np.abs(offset) <= 0.1 + 1e-12)
+    # determinism under a seed, and different seeds give different resets
+    again = make_vec_env(task_id, N, seed=11, nthread=1)
+    torch.testing.assert_close(again.get_observations()["policy"], first["policy"], rtol=0, atol=0)
+    rerun = _rollout(again, 40, seed=3)
+    torch.testing.assert_close(rerun[-1][0]["critic"], steps[-1][0]["critic"], rtol=0, atol=0)
+    other = make_vec_env(task_id, N, seed=12, nthread=1)
+    assert not torch.equal(other.get_observations()["policy"], first["policy"])
+    clips_seen |= set(env._clip.tolist())
+    assert len(clips_seen) > 1 or env.library.num_clips == 1  # resets draw varying clips
+
+
+def test_gymnasium_tasks_pass_check_env():
+    import gymnasium
+    from gymnasium.utils.env_checker import check_env
+
+    for task_id in ("Pointing-All-v0", "Pointing-Cluster3-v0", "Pointing-K8-Cluster5-v0"):
+        env = gymnasium.make(task_id)
+        check_env(env.unwrapped, skip_render_check=True)
+    env = gymnasium.make("Pointing-K3-Cluster0-v0", embodiment="full_body")
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_gymnasium_rollout_with_random_actions():
+    import gymnasium
+
+    env = gymnasium.make("Pointing-Cluster0-v0")
+    env.action_space.seed(0)
+    obs, info = env.reset(seed=5)
+    episodes, total, steps = 0, 0.0, 0
+    while episodes < 2:
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs) and 0.0 <= reward <= R_PT_MAX
+        total += reward
+        steps += 1
+        if terminated or truncated:
+            episodes += 1
+            obs, info = env.reset()
+    assert steps > 100 and total > 0
+    # a given target (evaluation) is honoured, without offset
+    obs, info = env.reset(options={"target": [2.0, -0.5, 1.4]})
+    np.testing.assert_allclose(info["target"], [2.0, -0.5, 1.4])
+
+
+def test_reward_is_r_pt_of_the_clip_hand_and_gated_to_the_hold():
+    env = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="none", nthread=1)
+    hold = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="hold", nthread=1)
+    a = torch.zeros(8, env.num_actions)
+    for _ in range(60):
+        tr_env_clip = env._clip.copy()
+        _, r, _, _ = env.step(a)
+        _, r_hold, _, _ = hold.step(a)
+        data = [env._batch.get_data(i) for i in range(8)]
+        for i, d in enumerate(data):
+            hand = env.library.hands[tr_env_clip[i]]
+            m = env.model
+            elbow = d.site_xpos[m.site(f"{hand}_elbow").id]
+            wrist = d.site_xpos[m.site(f"{hand}_wrist").id]
+            if env._steps[i] > 0:  # not reset in this step: the state is the one rewarded
+                assert r[i].item() == pytest.approx(float(pointing_reward(elbow, wrist, env.targets[i])), abs=1e-6)
+        start, end = hold._hold
+        inside = (hold._time >= start[hold._clip]) & (hold._time <= end[hold._clip])
+        outside = ~inside & (hold._steps > 0)
+        assert torch.all(r_hold[torch.from_numpy(outside)] == 0)
+
+
+def test_episode_length_reference_init_and_time_outs():
+    cfg = make_env_cfg("Pointing-Cluster5-v0", random_start_fraction=0.0, seed=2, nthread=1)
+    env = PointingVecEnv(cfg, 4)
+    lib = env.library
+    # reference state initialisation: the sim starts in the clip's pose at t = 0, AMP features match
+    expected = amp_frame_features(lib.state(env._clip, np.zeros(4)))
+    np.testing.assert_allclose(env.get_observations()["amp"].numpy(), expected, atol=2e-4)
+    limit = np.ceil((lib.clip_duration[env._clip] + cfg.episode_margin_s) / env.step_dt - 1e-9).astype(int)
+    a = torch.zeros(4, env.num_actions)
+    dones_at = {}
+    for t in range(1, env.max_episode_length + 2):
+        _, _, dones, extras = env.step(a)
+        for i in np.flatnonzero(dones.numpy()):
+            dones_at.setdefault(int(i), (t, bool(extras["time_outs"][i])))
+    for i in range(4):
+        assert dones_at[i] == (limit[i], True)  # upper body: only time-outs
+
+
+def test_phase_input_switch_and_layout():
+    with_phase = make_vec_env("Pointing-All-v0", 2, nthread=1)
+    without = make_vec_env("Pointing-All-v0", 2, phase_input=False, nthread=1)
+    assert with_phase.num_policy_obs == without.num_policy_obs + 1
+    assert [n for n, _ in with_phase.observation_layout][-1] == "phase"
+    phase = with_phase.get_observations()["policy"][:, -1]
+    np.testing.assert_allclose(phase.numpy(), with_phase._phase(), atol=1e-6)
+    # the critic always sees the phase, even without policy phase input
+    assert without.get_observations()["critic"].shape[1] == without.num_policy_obs + 3
+
+
+def test_sensor_observations_match_hand_computation():
+    env = make_vec_env("Pointing-All-v0", 3, embodiment="full_body", seed=4, nthread=1)
+    _rollout(env, 5, seed=0)
+    obs = env.get_observations()["policy"].numpy()
+    layout = dict(env.observation_layout)
+    names = [n for n, _ in env.observation_layout]
+    start = {n: sum(layout[m] for m in names[:names.index(n)]) for n in names}
+    m = env.model
+    for i in range(3):
+        d = env._batch.get_data(i)
+        pelvis, hand = m.body("pelvis").id, m.body("right_hand").id
+        rot = d.xmat[pelvis].reshape(3, 3)
+        b = list(env.model.body(j).name for j in range(m.nbody)).index("right_hand") - pelvis - 1
+        pos = obs[i, start["body_pos"] + 3 * b: start["body_pos"] + 3 * b + 3]
+        np.testing.assert_allclose(pos, rot.T @ (d.xpos[hand] - d.xpos[pelvis]), atol=1e-5)
+        np.testing.assert_allclose(obs[i, start["root_up"]:start["root_up"] + 3], rot[2], atol=1e-6)
+        np.testing.assert_allclose(obs[i, 0], d.qpos[2], atol=1e-6)
+        np.testing.assert_allclose(obs[i, start["target"]:start["target"] + 3],
+                                   rot.T @ (env.targets[i] - d.xpos[pelvis]), atol=1e-5)
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, pelvis, vel, 1)  # local frame
+        np.testing.assert_allclose(obs[i, start["root_lin_vel"]:start["root_lin_vel"] + 3], vel[3:], atol=1e-5)
+
+
+def test_blow_up_resets_that_env_only_and_is_counted():
+    env = make_vec_env("Pointing-All-v0", 4, seed=1, nthread=1)
+    a = torch.zeros(4, env.num_actions)
+    env.step(a)
+    env._qvel[2, 5] = np.nan
+    env._qvel[1, 3] = 1e6  # huge, not NaN
+    before = env._steps.copy()
+    obs, rew, dones, extras = env.step(a)
+    assert dones.tolist() == [False, True, True, False]
+    assert not extras["time_outs"][1] and not extras["time_outs"][2]  # terminal, not a time-out
+    assert extras["log"]["/env/blowups"] == 2 and env.counts["blowups"] == 2
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(extras["amp_obs"]).all()
+    assert rew[1] == 0 and rew[2] == 0
+    assert env._steps[1] == 0 and env._steps[0] == before[0] + 1
+    for _ in range(5):  # training goes on
+        obs, rew, dones, extras = env.step(a)
+        assert torch.isfinite(obs["policy"]).all()
+
+
+def test_full_body_falls_terminate():
+    env = make_vec_env("Pointing-All-v0", 4, embodiment="full_body", seed=0, nthread=1)
+    env._qpos[0, 2] = 0.3  # lying on the floor: pelvis low, body horizontal
+    env._qpos[0, 3:7] = [math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0]
+    _, _, dones, extras = env.step(torch.zeros(4, env.num_actions))
+    assert dones[0] and not extras["time_outs"][0] and extras["log"]["/env/falls"] >= 1
+    assert extras["log"]["/env/blowups"] == 0
+
+
+def test_targets_are_validated():
+    lo, hi = WORKSPACE["radius_m"]
+    validate_targets(np.array([[2.0, 0.0, 1.5]]))
+    for bad in ([np.nan, 0, 1], [hi + 1, 0, 1.0], [2.0, 0, -0.5], [-2.0, 0.1, 1.0]):
+        with pytest.raises(TargetError):
+            validate_targets(np.array([bad], dtype=float))
+    env = make_vec_env("Pointing-All-v0", 2, nthread=1)
+    with pytest.raises(TargetError, match="not finite"):
+        env.reset_to(np.array([[2.0, 0.0, 1.0], [np.nan, 0.0, 1.0]]))
+    env.reset_to(np.array([[2.0, 0.0, 1.0], [1.5, 1.0, 2.0]]))
+    np.testing.assert_allclose(env.targets, [[2.0, 0.0, 1.0], [1.5, 1.0, 2.0]])
+
+
+def test_registry_and_overrides():
+    ids = list_tasks()
+    assert ids[0] == "Pointing-All-v0" and "Pointing-K8-Cluster7-v0" in ids and "Pointing-K3-Cluster2-v0" in ids
+    with pytest.raises(TaskError, match="unknown task"):
+        make_env_cfg("Pointing-Nope-v0")
+    with pytest.raises(TaskError, match="unknown override 'embodyment'"):
+        make_env_cfg("Pointing-All-v0", embodyment="full_body")
+    with pytest.raises(ValueError, match="goal_gate"):
+        make_env_cfg("Pointing-All-v0", goal_gate="sometimes")
+    with pytest.raises(TaskError, match="already registered"):
+        from pointing_task.registry import TaskSpec, register_task
+        register_task(TaskSpec("Pointing-All-v0", "dup", PointingEnvCfg))
+    assert pointing_task.build_model("full_body").nu == 30
+    assert make_env_cfg("Pointing-K8-Cluster2-v0").cluster == 2
+
+
+def test_expert_samples_come_from_the_task_clips():
+    env = make_vec_env("Pointing-Cluster2-v0", 2, nthread=1)
+    pairs, phase = env.sample_expert_amp(64)
+    assert pairs.shape == (64, 2 * env.amp_dim) and phase.shape == (64,)
+    assert env.library.num_clips == 4 and math.isclose(env.step_dt, 1 / 30)
