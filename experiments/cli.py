@@ -105,20 +105,25 @@ def cmd_validate(args: argparse.Namespace) -> None:
 def cmd_tasks(args: argparse.Namespace) -> None:
     import numpy as np
 
-    from pointing_task.clusters import load_clusters
+    from pointing_task.clusters import ClusterError, load_clusters
     from pointing_task.registry import get_task, list_tasks
 
     clusters = load_clusters(args.dataset)
     rows = []
     for task_id in list_tasks():
         cfg = get_task(task_id).make_cfg()
-        idx = (np.arange(len(clusters.train_files)) if cfg.cluster is None
-               else clusters.partition(cfg.num_clusters).clip_indices(cfg.cluster))
-        t = clusters.train_targets[idx]
+        description = get_task(task_id).description
+        try:
+            idx = (np.arange(len(clusters.train_files)) if cfg.cluster is None
+                   else clusters.partition(cfg.num_clusters).clip_indices(cfg.cluster))
+        except ClusterError:  # IDs are registered from the shipped dataset's clusters
+            idx = np.zeros(0, dtype=int)
+            description += " (no such cluster in this dataset)"
+        t = clusters.train_targets[idx] if len(idx) else np.full((1, 3), np.nan)
         rows.append({"task": task_id, "clips": int(len(idx)),
                      **{f"{a}_m": [round(float(t[:, i].min()), 2), round(float(t[:, i].max()), 2)]
                         for i, a in enumerate("xyz")},
-                     "description": get_task(task_id).description})
+                     "description": description})
     if args.json:
         print(json.dumps(rows, indent=1))
         return
