@@ -15,7 +15,8 @@ setup(
         # torch: install torch==2.13.0 (the CPU wheel) *before* this package; see README.
         "torch>=2.6",
         "rsl-rl-lib>=5.5,<6",
-        "mujoco>=3.3",
+        "mujoco>=4.0",  # mujoco.batch (the VecEnv steps all envs in one threaded C call)
+        "numba>=0.60",  # the per-step loops of the env (pointing_task.kernels)
         "mink>=1.3",
         "qpsolvers[daqp]>=4.0",
         "gymnasium>=1.0",

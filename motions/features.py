@@ -23,6 +23,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import math
+
+import numba
 import numpy as np
 import torch
 
@@ -78,39 +81,61 @@ def quat_to_matrix(q):
     return out
 
 
-def heading_rotation(rot: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations → (..., 3, 3) world-to-heading-frame rotations (inverse yaw about z)."""
-    yaw = np.arctan2(rot[..., 1, 0], rot[..., 0, 0])
-    c, s = np.cos(yaw), np.sin(yaw)
-    out = np.zeros(yaw.shape + (3, 3))
-    out[..., 0, 0] = c
-    out[..., 0, 1] = s
-    out[..., 1, 0] = -s
-    out[..., 1, 1] = c
-    out[..., 2, 2] = 1.0
-    return out
+@numba.njit(inline="always")
+def amp_row(root_pos, rot, lin_vel, ang_vel, joint_pos, joint_vel, key_pos, out) -> None:
+    """Features of one frame into ``out`` (F,): the one definition (see the module docstring).
+
+    Args: root_pos (3,), rot (3, 3) root rotation, lin_vel/ang_vel (3,) world, joint_pos/joint_vel
+    (D,), key_pos (K, 3) world, out (F,) float32.
+    """
+    yaw = math.atan2(rot[1, 0], rot[0, 0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    d = joint_pos.shape[0]
+    out[0] = root_pos[2]
+    # vectors in the heading frame: (c·x + s·y, −s·x + c·y, z)
+    for j, col in ((1, 0), (4, 2)):  # root x and z axes: the tilt (6-D rotation) once de-yawed
+        out[j] = c * rot[0, col] + s * rot[1, col]
+        out[j + 1] = -s * rot[0, col] + c * rot[1, col]
+        out[j + 2] = rot[2, col]
+    out[7] = c * lin_vel[0] + s * lin_vel[1]
+    out[8] = -s * lin_vel[0] + c * lin_vel[1]
+    out[9] = lin_vel[2]
+    out[10] = c * ang_vel[0] + s * ang_vel[1]
+    out[11] = -s * ang_vel[0] + c * ang_vel[1]
+    out[12] = ang_vel[2]
+    for j in range(d):
+        out[13 + j] = joint_pos[j]
+        out[13 + d + j] = joint_vel[j]
+    base = 13 + 2 * d
+    for k in range(key_pos.shape[0]):
+        x = key_pos[k, 0] - root_pos[0]
+        y = key_pos[k, 1] - root_pos[1]
+        out[base + 3 * k] = c * x + s * y
+        out[base + 3 * k + 1] = -s * x + c * y
+        out[base + 3 * k + 2] = key_pos[k, 2] - root_pos[2]
+
+
+@numba.njit(cache=True)
+def _amp_rows(root_pos, rot, lin_vel, ang_vel, joint_pos, joint_vel, key_pos, out) -> None:
+    for i in range(out.shape[0]):
+        amp_row(root_pos[i], rot[i], lin_vel[i], ang_vel[i], joint_pos[i], joint_vel[i], key_pos[i], out[i])
 
 
 def _numpy(x) -> np.ndarray:
-    return x.detach().cpu().numpy() if torch.is_tensor(x) else np.asarray(x)
+    x = x.detach().cpu().numpy() if torch.is_tensor(x) else x
+    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 def amp_frame_features(state: HumanoidState) -> np.ndarray:
     """Per-frame AMP features, (N, 13 + 2D + 3K) float32 numpy (see the module docstring)."""
     root_pos = _numpy(state.root_pos)
     rot = quat_to_matrix(_numpy(state.root_quat)) if state.root_rot is None else _numpy(state.root_rot)
-    to_heading = heading_rotation(rot)
-    n = root_pos.shape[0]
+    joint_pos = _numpy(state.joint_pos)
     key = _numpy(state.key_pos)
-    # Every vector that goes into the heading frame, rotated in one batched product (row vectors · Hᵀ).
-    vectors = np.concatenate([
-        rot[:, None, :, 0], rot[:, None, :, 2],  # root x and z axes: the tilt (6-D rotation) once de-yawed
-        _numpy(state.root_lin_vel)[:, None], _numpy(state.root_ang_vel)[:, None],
-        key - root_pos[:, None],
-    ], axis=1) @ np.swapaxes(to_heading, 1, 2)
-    out = np.concatenate([root_pos[:, 2:3], vectors[:, :4].reshape(n, 12), _numpy(state.joint_pos),
-                          _numpy(state.joint_vel), vectors[:, 4:].reshape(n, -1)], axis=1)
-    return out.astype(np.float32)
+    out = np.empty((root_pos.shape[0], amp_feature_size(joint_pos.shape[1], key.shape[1])), dtype=np.float32)
+    _amp_rows(root_pos, rot, _numpy(state.root_lin_vel), _numpy(state.root_ang_vel), joint_pos,
+              _numpy(state.joint_vel), key, out)
+    return out
 
 
 def amp_pair_features(state_t: HumanoidState, state_next: HumanoidState) -> np.ndarray:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import dataclasses
 
 import mink
-import mujoco
 import numpy as np
 
 from motions.humanoid import build_model, hinge_names

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 R_PT_MAX = (math.e - 1.0) / math.e
@@ -18,15 +19,31 @@ def _is_torch(x) -> bool:
     return type(x).__module__.startswith("torch")
 
 
+@numba.njit(inline="always")
+def vector_angle(ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> float:
+    """Angle between two 3-vectors, radians: atan2(|a × b|, a · b), accurate near 0 and π.
+
+    The one scalar definition; the numpy path and the environment's compiled step both call it.
+    """
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+
+
+@numba.njit(cache=True)
+def _angle_rows(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    for i in range(a.shape[0]):
+        out[i] = vector_angle(a[i, 0], a[i, 1], a[i, 2], b[i, 0], b[i, 1], b[i, 2])
+
+
 def angle_between(a, b) -> np.ndarray:
-    """Angle between vectors, radians, as atan2(|a × b|, a · b), broadcasting over (..., 3) numpy."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    a, b = np.broadcast_arrays(a, b)
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    cross_sq = (ay * bz - az * by) ** 2 + (az * bx - ax * bz) ** 2 + (ax * by - ay * bx) ** 2
-    return np.arctan2(np.sqrt(cross_sq), ax * bx + ay * by + az * bz)  # np.cross is ~5× slower here
+    """Angle between vectors, radians, broadcasting over (..., 3) numpy (see :func:`vector_angle`)."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+    shape = a.shape[:-1]
+    out = np.empty(int(np.prod(shape)))
+    _angle_rows(np.ascontiguousarray(a.reshape(-1, 3)), np.ascontiguousarray(b.reshape(-1, 3)), out)
+    return out.reshape(shape) if shape else out[0]
 
 
 def pointing_angle(elbow, wrist, target):
@@ -59,14 +76,28 @@ def pointing_reward(elbow, wrist, target):
     return reward_from_angle(pointing_angle(elbow, wrist, target))
 
 
+@numba.njit(inline="always")
+def r_pt_of_angle(angle: float) -> float:
+    """r_pt of one angle (radians): θ̂ = 1 − angle/π, r_pt = (e^θ̂ − 1)/e. The scalar definition."""
+    return (math.exp(1.0 - angle / math.pi) - 1.0) / math.e
+
+
+@numba.njit(cache=True)
+def _r_pt_rows(angle: np.ndarray, out: np.ndarray) -> None:
+    for i in range(angle.shape[0]):
+        out[i] = r_pt_of_angle(angle[i])
+
+
 def reward_from_angle(angle):
-    """r_pt of a pointing angle ∠(V_HT, V_EH) in radians (numpy or torch): (e^(1 − angle/π) − 1)/e."""
-    theta_hat = 1.0 - angle / math.pi
+    """r_pt of pointing angles ∠(V_HT, V_EH) in radians (numpy or torch, any shape)."""
     if _is_torch(angle):
         import torch
 
-        return (torch.exp(theta_hat) - 1.0) / math.e
-    return (np.exp(theta_hat) - 1.0) / math.e
+        return (torch.exp(1.0 - angle / math.pi) - 1.0) / math.e  # the same formula, differentiable
+    a = np.asarray(angle, dtype=np.float64)
+    out = np.empty(a.size)
+    _r_pt_rows(np.ascontiguousarray(a.reshape(-1)), out)
+    return out.reshape(a.shape) if a.shape else out[0]
 
 
 def reward_to_angle_deg(reward):

@@ -9,13 +9,16 @@ hold); the style reward r_I comes from the discriminator in the algorithm, which
 Observation groups (a ``TensorDict``): ``policy`` and ``critic`` (see :mod:`pointing_task.observations`)
 and ``amp`` (φ(s_t), :func:`motions.features.amp_frame_features`). ``extras`` of :meth:`step` holds
 ``time_outs``, ``amp_obs`` = [φ(s_t), φ(s_t+1)] taken before any reset, ``amp_phase`` (phase of s_t)
-and ``log``. Every per-environment operation is a numpy/torch array operation; MuJoCo steps all
-environments in its own threads.
+and ``log``. MuJoCo steps all environments in one call on its own threads; the policy's humanoid
+state comes from sensors computed in that call, and the per-env bookkeeping runs in the compiled
+loops of :mod:`pointing_task.kernels`: no Python loop over environments.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from pathlib import Path
 from typing import NamedTuple
 
 import mujoco
@@ -25,15 +28,26 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from motions.dataset import load_dataset
-from motions.features import KEY_KEYPOINTS, HumanoidState, amp_feature_size, amp_frame_features, quat_to_matrix
+from motions.dataset import MANIFEST, load_dataset
+from motions.features import KEY_KEYPOINTS, amp_feature_size, quat_to_matrix
 from motions.humanoid import hinge_names
 from motions.library import MotionLibrary
-from motions.reward import pointing_angle, reward_from_angle
+from pointing_task import kernels
 from pointing_task.clusters import load_clusters
 from pointing_task.config import PointingEnvCfg, validate_targets
 from pointing_task.model import POLICY_SENSOR_OFFSET, ROOT_BODY, TARGET_BODY, build_model, humanoid_bodies
 from pointing_task.observations import CRITIC_EXTRA, observation_layout
+
+
+def _manifest_mtime(root: str) -> int:
+    return (Path(root) / MANIFEST).stat().st_mtime_ns if (Path(root) / MANIFEST).is_file() else 0
+
+
+@functools.lru_cache(maxsize=4)
+def _training_clips(root: str, mtime: int) -> tuple:
+    """The training clips of a dataset, loaded once per process (and again if the manifest changes)."""
+    return tuple(load_dataset(root).split("train"))
+
 
 _BAD_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                          mujoco.mjtWarning.mjWARN_BADQACC)])
@@ -76,8 +90,7 @@ class PointingVecEnv(VecEnv):
         self.step_dt = cfg.step_dt
         self._rng = np.random.default_rng(cfg.seed)
 
-        dataset = load_dataset(cfg.dataset)
-        train = dataset.split("train")
+        train = _training_clips(str(Path(cfg.dataset).resolve()), _manifest_mtime(cfg.dataset))
         if cfg.cluster is None:
             indices = np.arange(len(train))
         else:
@@ -90,7 +103,7 @@ class PointingVecEnv(VecEnv):
             validate_targets(self.library.targets + corner)
         fps = self.library.clip_fps
         bounds = np.array([c.phase_bounds for c in self.library.clips], dtype=np.float64)
-        self._hold = (bounds[:, 1] / fps, bounds[:, 2] / fps)
+        self._hold = (np.ascontiguousarray(bounds[:, 1] / fps), np.ascontiguousarray(bounds[:, 2] / fps))
         self._clip_right = np.array([h == "right" for h in self.library.hands])
         self._hand_sign = np.where(self._clip_right, 1.0, -1.0)
 
@@ -100,7 +113,7 @@ class PointingVecEnv(VecEnv):
         self._batch = mujoco.batch.Batch(m, self.num_envs, nthread=cfg.nthread, persistent=True)
         b = self._batch
         self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        self._mocap = b.bind("mocap_pos")
+        self._mocap, self._warmstart = b.bind("mocap_pos"), b.bind("qacc_warmstart")
         self._xmat, self._site_xpos, self._sensors = b.bind("xmat"), b.bind("site_xpos"), b.bind("sensordata")
 
         self._free_root = cfg.embodiment == "full_body"
@@ -118,10 +131,7 @@ class PointingVecEnv(VecEnv):
         self._elbow = np.array([site("left_elbow"), site("right_elbow")])
         self._wrist = np.array([site("left_wrist"), site("right_wrist")])
         self._key_sites = np.array([site(n) for n in KEY_KEYPOINTS[cfg.embodiment]])
-        self._pelvis_rest = np.tile(m.body_pos[self._root_body], (self.num_envs, 1))
-        self._identity = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (self.num_envs, 1))
-        self._identity_rot = np.tile(np.eye(3), (self.num_envs, 1, 1))
-        self._zeros3 = np.zeros((self.num_envs, 3))
+        self._pelvis_rest = m.body_pos[self._root_body].copy()
 
         layout = observation_layout(len(bodies), len(names), cfg.hand_input, cfg.phase_input)
         self.observation_layout = layout
@@ -136,13 +146,17 @@ class PointingVecEnv(VecEnv):
         self.max_episode_length = int(math.ceil((durations.max() + cfg.episode_margin_s) / self.step_dt))
 
         n = self.num_envs
-        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=self.device)
+        self.episode_length_buf = self._episode_buf_ref = torch.zeros(n, dtype=torch.long, device=self.device)
         self._steps = np.zeros(n, dtype=np.int64)
         self._limit = np.ones(n, dtype=np.int64)
         self._clip = np.zeros(n, dtype=np.int64)
         self._time = np.zeros(n, dtype=np.float64)
         self._targets = np.zeros((n, 3), dtype=np.float64)
         self._amp = np.zeros((n, self.amp_dim), dtype=np.float32)
+        self._all_rows = np.arange(n)
+        self._phase_buf = np.zeros(n, dtype=np.float32)  # phase of the last observation (s_t of the next step)
+        self._out = {k: np.zeros(n, dtype=np.float64) for k in ("goal", "angle_deg")}
+        self._out.update({k: np.zeros(n, dtype=bool) for k in ("active", "blown", "fallen", "terminated", "truncated")})
         self._counts = {"blowups": 0, "falls": 0}
         self.reset()
 
@@ -155,6 +169,7 @@ class PointingVecEnv(VecEnv):
     def reset(self) -> TensorDict:
         """Reset every environment with freshly sampled clips and targets; return the observations."""
         self._reset_envs(np.arange(self.num_envs))
+        self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
         return self.get_observations()
 
     def reset_to(self, targets: np.ndarray, clip_ids: np.ndarray | None = None,
@@ -176,6 +191,7 @@ class PointingVecEnv(VecEnv):
         if clip_ids.shape != (self.num_envs,) or clip_ids.min() < 0 or clip_ids.max() >= self.library.num_clips:
             raise ValueError(f"clip_ids must be {self.num_envs} indices into the task's {self.library.num_clips} clips")
         self._reset_envs(np.arange(self.num_envs), clip_ids, np.full(self.num_envs, float(start_time)), targets)
+        self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
         return self.get_observations()
 
     def nearest_clip(self, targets: np.ndarray) -> np.ndarray:
@@ -195,9 +211,13 @@ class PointingVecEnv(VecEnv):
             half = self.cfg.target_box_m / 2
             targets = lib.targets[clip_ids] + rng.uniform(-half, half, size=(k, 3))
         b = self._batch
-        # A full reset of the rows (warm start, time, warning counters): episodes are then
-        # reproducible whatever ran before in that simulation.
-        b.reset(ids=ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        # Episodes must not depend on what ran before in a simulation: the solver warm start is the
+        # only carried-over state (besides qpos/qvel/ctrl/mocap, written below). mj_resetData is ~10×
+        # dearer, so it is kept for blown-up rows, whose warning counters it clears.
+        blown = self._out["blown"][ids]
+        if blown.any():
+            b.reset(ids=ids[blown], stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self._warmstart[ids] = 0.0
         qpos = self._qpos[ids]
         qvel = np.zeros((k, self.model.nv))
         if self._free_root:
@@ -222,59 +242,38 @@ class PointingVecEnv(VecEnv):
         self._steps[ids] = 0
         self._limit[ids] = np.maximum(1, np.ceil(
             (lib.clip_duration[clip_ids] + self.cfg.episode_margin_s - times) / self.step_dt - 1e-9)).astype(np.int64)
-        self._amp[ids] = self._amp_features(ids)
+        self._amp_features(ids, self._amp)
 
     # ------------------------------------------------------------- observing
 
-    def _amp_features(self, rows: np.ndarray | None = None) -> np.ndarray:
-        """φ(s) of the current state of the given rows (all when None), (n, F) float32."""
-        sel = slice(None) if rows is None else rows
-        qpos, qvel = self._qpos[sel], self._qvel[sel]
-        n = qpos.shape[0]
-        if self._free_root:
-            rot = self._xmat[sel, self._root_body].reshape(n, 3, 3)
-            root = (qpos[:, :3], qpos[:, 3:7], qvel[:, :3], (rot @ qvel[:, 3:6, None])[..., 0])
-        else:  # welded pelvis: fixed, upright, at rest
-            rot = self._identity_rot[:n]
-            root = (self._pelvis_rest[:n], self._identity[:n], self._zeros3[:n], self._zeros3[:n])
-        state = HumanoidState(*root, qpos[:, self._hinge_q], qvel[:, self._hinge_v],
-                              self._site_xpos[sel][:, self._key_sites], rot)
-        return amp_frame_features(state)
+    def _amp_features(self, rows: np.ndarray, out: np.ndarray) -> None:
+        """Write φ(s) of the current state of ``rows`` into ``out[rows]`` ((N, F) float32)."""
+        kernels.amp_from_sim(rows, self._qpos, self._qvel, self._xmat, self._site_xpos, self._hinge_q,
+                             self._hinge_v, self._key_sites, self._root_body, self._free_root,
+                             self._pelvis_rest, out)
 
     def _phase(self, sel=slice(None)) -> np.ndarray:
         clip = self._clip[sel]
         return np.clip(self._time[sel] / self.library.clip_duration[clip], 0.0, 1.0)
 
-    def _goal_active(self) -> np.ndarray:
-        if self.cfg.goal_gate == "none":
-            return np.ones(self.num_envs, dtype=bool)
-        start, end = self._hold
-        return (self._time >= start[self._clip]) & (self._time <= end[self._clip])
-
     def get_observations(self) -> TensorDict:
         """The current observation groups ``policy``, ``critic``, ``amp`` (float32 tensors)."""
-        n, k = self.num_envs, self._num_sensor_obs
-        phase = self._phase()
-        critic = np.empty((n, self.num_critic_obs), dtype=np.float32)
-        critic[:, :k] = self._sensors[:, POLICY_SENSOR_OFFSET:POLICY_SENSOR_OFFSET + k]
-        col = k
-        if self.cfg.hand_input:
-            critic[:, col] = self._hand_sign[self._clip]
-            col += 1
-        if self.cfg.phase_input:
-            critic[:, col] = phase
-            col += 1
-        critic[:, col] = phase
-        critic[:, col + 1] = self._goal_active()
-        critic[:, col + 2] = self._steps / self._limit
+        critic = np.empty((self.num_envs, self.num_critic_obs), dtype=np.float32)
+        cfg = self.cfg
+        kernels.assemble_observations(self._sensors, POLICY_SENSOR_OFFSET, self._num_sensor_obs, self._clip,
+                                      self._hand_sign, cfg.hand_input, cfg.phase_input, self._time,
+                                      self.library.clip_duration, cfg.goal_gate == "hold", *self._hold,
+                                      self._steps, self._limit, critic, self._phase_buf)
         critic_t = torch.from_numpy(critic)
         return TensorDict({"policy": critic_t[:, :self.num_policy_obs].clone(), "critic": critic_t,
-                           "amp": torch.from_numpy(self._amp.copy())}, batch_size=[n], device=self.device)
+                           "amp": torch.from_numpy(self._amp.copy())}, batch_size=[self.num_envs], device=self.device)
 
     # ---------------------------------------------------------------- stepping
 
     def advance(self, actions: torch.Tensor | np.ndarray) -> Transition:
         """Apply actions and step the physics, without resetting anything (the gymnasium env uses this).
+
+        The returned arrays are the env's buffers: valid until the next call (copy to keep them).
 
         Args:
             actions: (num_envs, num_actions), clipped to ±action_clip.
@@ -282,37 +281,27 @@ class PointingVecEnv(VecEnv):
         a = actions.detach().cpu().numpy() if torch.is_tensor(actions) else np.asarray(actions)
         if a.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions must have shape {(self.num_envs, self.num_actions)}, got {a.shape}")
-        c = self.cfg.action_clip
-        np.clip(np.clip(a, -c, c) * self._act_scale, self._act_lo, self._act_hi, out=self._ctrl)
-        self._batch.step(nstep=self.cfg.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        self._time += self.step_dt
-        self._steps += 1
-        goal_active = self._goal_active()  # r_G is a function of s_t+1, so gated at its time
-
-        warned = np.any(self._batch.warning[:, _BAD_WARNINGS, 1] > 0, axis=1)  # MuJoCo reset it already
-        blown = warned | ~(np.abs(self._qvel).max(axis=1) < self.cfg.max_joint_speed)  # NaN fails "<"
-        if blown.any():  # keep NaNs and garbage out of the observations; the caller resets the env
+        cfg, o = self.cfg, self._out
+        kernels.apply_actions(np.ascontiguousarray(a, dtype=np.float64), float(cfg.action_clip), self._act_scale,
+                              self._act_lo, self._act_hi, self._ctrl)
+        self._batch.step(nstep=cfg.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        # r_G is a function of s_t+1, so it is gated at the new time (the kernel advances the clocks)
+        self._stats = kernels.evaluate_step(
+            self._site_xpos, self._qpos, self._qvel, self._batch.warning, _BAD_WARNINGS, self._targets, self._clip, self._clip_right,
+            self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
+            cfg.goal_gate == "hold", cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
+            o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"])
+        blown = o["blown"]
+        if self._stats[1]:  # keep NaNs and garbage out of the observations; the caller resets the env
             ids = np.flatnonzero(blown)
             self._qpos[ids] = self.model.qpos0
             self._qvel[ids] = 0.0
             self._batch.forward(ids=ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        self._amp = self._amp_features()
-
-        rows = np.arange(self.num_envs)
-        right = self._clip_right[self._clip].astype(np.int64)
-        elbow = self._site_xpos[rows, self._elbow[right]]
-        wrist = self._site_xpos[rows, self._wrist[right]]
-        angle = pointing_angle(elbow, wrist, self._targets)
-        goal = np.where(goal_active & ~blown, reward_from_angle(angle), 0.0)
-        if self._free_root:
-            fallen = (self._qpos[:, 2] < self.cfg.fall_height_m) & ~blown
-        else:
-            fallen = np.zeros(self.num_envs, dtype=bool)
-        terminated = blown | fallen
-        truncated = (self._steps >= self._limit) & ~terminated
-        self._counts["blowups"] += int(blown.sum())
-        self._counts["falls"] += int(fallen.sum())
-        return Transition(goal, np.degrees(angle), terminated, truncated, blown, fallen, goal_active)
+        self._amp = np.empty_like(self._amp)  # the previous array stays φ(s_t) for the caller
+        self._amp_features(self._all_rows, self._amp)
+        self._counts["blowups"] += int(self._stats[1])
+        self._counts["falls"] += int(self._stats[2])
+        return Transition(o["goal"], o["angle_deg"], o["terminated"], o["truncated"], blown, o["fallen"], o["active"])
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """One control step of every env; done envs are reset (their new observations are returned).
@@ -321,28 +310,26 @@ class PointingVecEnv(VecEnv):
             observations, r_G (num_envs,), dones (num_envs,) and extras (``time_outs``, ``amp_obs``
             (num_envs, 2F) pre-reset pairs, ``amp_phase`` (num_envs,), ``log``).
         """
+        if self.episode_length_buf is not self._episode_buf_ref:  # rsl-rl's init_at_random_ep_len
+            self._steps[:] = self.episode_length_buf.cpu().numpy()  # ends those episodes early (time-outs)
         amp_prev = self._amp
-        phase_prev = self._phase()
+        phase_prev = self._phase_buf.copy()
         tr = self.advance(actions)
         amp_next = self._amp.copy()  # φ(s_t+1) before any reset
-        if tr.blown_up.any():  # a blown-up s_t+1 is meaningless: pair s_t with itself
+        if self._stats[1]:  # a blown-up s_t+1 is meaningless: pair s_t with itself
             amp_next[tr.blown_up] = amp_prev[tr.blown_up]
         amp_pair = torch.from_numpy(np.concatenate([amp_prev, amp_next], axis=1))
         dones = tr.terminated | tr.truncated
         self._reset_envs(np.flatnonzero(dones))
-        self.episode_length_buf = torch.from_numpy(self._steps.copy()).to(self.device)
-        gated = tr.goal_active
-        log = {
-            "/env/goal_reward": float(tr.goal_reward.mean()),
-            "/env/blowups": float(tr.blown_up.sum()),
-            "/env/falls": float(tr.fallen.sum()),
-        }
-        if gated.any():
-            log["/env/pointing_angle_deg"] = float(tr.angle_deg[gated].mean())
+        self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
+        stats = self._stats
+        log = {"/env/goal_reward": float(stats[0]), "/env/blowups": float(stats[1]), "/env/falls": float(stats[2])}
+        if not math.isnan(stats[3]):
+            log["/env/pointing_angle_deg"] = float(stats[3])
         extras = {
             "time_outs": torch.from_numpy(tr.truncated).to(self.device),
             "amp_obs": amp_pair.to(self.device),
-            "amp_phase": torch.from_numpy(phase_prev.astype(np.float32)).to(self.device),
+            "amp_phase": torch.from_numpy(phase_prev).to(self.device),
             "log": log,
         }
         rewards = torch.from_numpy(tr.goal_reward.astype(np.float32)).to(self.device)

@@ -56,15 +56,24 @@ def test_task_invariants(task_id):
     assert len(clips_seen) > 1 or env.library.num_clips == 1  # resets draw varying clips
 
 
-def test_gymnasium_tasks_pass_check_env():
+@pytest.mark.parametrize("task_id", list_tasks())
+def test_gymnasium_task_passes_check_env(task_id):
     import gymnasium
     from gymnasium.utils.env_checker import check_env
 
-    for task_id in ("Pointing-All-v0", "Pointing-Cluster3-v0", "Pointing-K8-Cluster5-v0"):
-        env = gymnasium.make(task_id)
-        check_env(env.unwrapped, skip_render_check=True)
-    env = gymnasium.make("Pointing-K3-Cluster0-v0", embodiment="full_body")
-    check_env(env.unwrapped, skip_render_check=True)
+    check_env(gymnasium.make(task_id).unwrapped, skip_render_check=True)
+
+
+def test_gymnasium_full_body_and_render():
+    import gymnasium
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gymnasium.make("Pointing-K3-Cluster0-v0", embodiment="full_body").unwrapped, skip_render_check=True)
+    env = gymnasium.make("Pointing-All-v0", render_mode="rgb_array", embodiment="full_body")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (240, 320, 3) and frame.std() > 10  # the character on the floor, not a blank
+    env.close()
 
 
 def test_gymnasium_rollout_with_random_actions():
@@ -225,3 +234,21 @@ def test_expert_samples_come_from_the_task_clips():
     pairs, phase = env.sample_expert_amp(64)
     assert pairs.shape == (64, 2 * env.amp_dim) and phase.shape == (64,)
     assert env.library.num_clips == 4 and math.isclose(env.step_dt, 1 / 30)
+
+
+def test_stock_rsl_rl_runner_trains_on_the_env(tmp_path):
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = make_vec_env("Pointing-Cluster2-v0", 16, seed=0, nthread=1)
+    cfg = {"num_steps_per_env": 8, "save_interval": 10, "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+           "algorithm": {"class_name": "PPO", "num_learning_epochs": 1, "num_mini_batches": 2},
+           "actor": {"class_name": "MLPModel", "hidden_dims": [32, 32], "obs_normalization": True,
+                     "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.3}},
+           "critic": {"class_name": "MLPModel", "hidden_dims": [32, 32], "obs_normalization": True}}
+    runner = OnPolicyRunner(env, cfg, log_dir=str(tmp_path), device="cpu")
+    runner.learn(3, init_at_random_ep_len=True)
+    assert (tmp_path / "model_2.pt").is_file()
+    assert int(env.episode_length_buf.max()) <= env.max_episode_length  # adopted, then advanced
+    policy = runner.get_inference_policy()
+    with torch.inference_mode():
+        assert policy(env.get_observations()).shape == (16, env.num_actions)

@@ -1,0 +1,127 @@
+"""Compiled (numba) per-step loops of the environment: one call each instead of ~100 small numpy ops.
+
+With 64 contact-free upper-body envs MuJoCo needs ~1 ms per control step on two cores; a numpy
+implementation of the bookkeeping below took 0.5–0.7 ms more. These loops do the same work row by
+row in ~20 µs. The math they use is the project's single definitions: :func:`motions.reward.vector_angle`
+and :func:`motions.reward.reward_from_angle` for r_pt, :func:`motions.features.amp_row` for φ(s).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from motions.features import amp_row
+from motions.reward import r_pt_of_angle, vector_angle
+
+
+@numba.njit(cache=True)
+def apply_actions(actions, clip, scale, lo, hi, ctrl) -> None:
+    """ctrl[i, j] = clamp(clamp(actions[i, j], ±clip) · scale[j], lo[j], hi[j])."""
+    for i in range(actions.shape[0]):
+        for j in range(actions.shape[1]):
+            a = min(max(actions[i, j], -clip), clip) * scale[j]
+            ctrl[i, j] = min(max(a, lo[j]), hi[j])
+
+
+@numba.njit(cache=True)
+def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
+                  time, dt, steps, limit, hold_start, hold_end, gate_hold, max_speed, free_root, fall_height,
+                  goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
+    """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
+
+    Returns:
+        [mean r_G, blow-ups, falls, mean angle over gated envs (NaN if none)].
+    """
+    n = qpos.shape[0]
+    goal_sum, angle_sum, n_active, n_blown, n_fallen = 0.0, 0.0, 0, 0, 0
+    for i in range(n):
+        time[i] += dt
+        steps[i] += 1
+        c = clip[i]
+        speed_ok = True
+        for j in range(qvel.shape[1]):
+            if not abs(qvel[i, j]) < max_speed:  # NaN fails too
+                speed_ok = False
+                break
+        warned = False  # MuJoCo's own NaN/instability check fired (it has reset that simulation)
+        for w_id in bad_warnings:
+            warned = warned or warning[i, w_id, 1] > 0
+        blown[i] = warned or not speed_ok
+        h = 1 if clip_right[c] else 0
+        e, w = elbow_sites[h], wrist_sites[h]
+        ang = vector_angle(targets[i, 0] - site_xpos[i, w, 0], targets[i, 1] - site_xpos[i, w, 1],
+                           targets[i, 2] - site_xpos[i, w, 2], site_xpos[i, w, 0] - site_xpos[i, e, 0],
+                           site_xpos[i, w, 1] - site_xpos[i, e, 1], site_xpos[i, w, 2] - site_xpos[i, e, 2])
+        angle_deg[i] = math.degrees(ang)
+        active[i] = (not gate_hold) or (hold_start[c] <= time[i] <= hold_end[c])
+        goal[i] = r_pt_of_angle(ang) if (active[i] and not blown[i]) else 0.0
+        fallen[i] = free_root and (not blown[i]) and qpos[i, 2] < fall_height
+        terminated[i] = blown[i] or fallen[i]
+        truncated[i] = (steps[i] >= limit[i]) and not terminated[i]
+        goal_sum += goal[i]
+        if active[i]:
+            angle_sum += angle_deg[i]
+            n_active += 1
+        n_blown += blown[i]
+        n_fallen += fallen[i]
+    stats = np.empty(4)
+    stats[0] = goal_sum / n
+    stats[1] = n_blown
+    stats[2] = n_fallen
+    stats[3] = angle_sum / n_active if n_active else np.nan
+    return stats
+
+
+@numba.njit(cache=True)
+def amp_from_sim(rows, qpos, qvel, xmat, site_xpos, hinge_q, hinge_v, key_sites, root_body, free_root,
+                 rest_pos, out) -> None:
+    """φ(s) of the simulated state of ``rows`` into ``out[rows]`` (see :func:`motions.features.amp_row`)."""
+    d, k = hinge_q.shape[0], key_sites.shape[0]
+    jpos, jvel = np.empty(d), np.empty(d)
+    key = np.empty((k, 3))
+    lin, ang = np.zeros(3), np.zeros(3)
+    rot = np.eye(3)
+    root = rest_pos.copy()
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        for j in range(d):
+            jpos[j] = qpos[i, hinge_q[j]]
+            jvel[j] = qvel[i, hinge_v[j]]
+        for m in range(k):
+            for a in range(3):
+                key[m, a] = site_xpos[i, key_sites[m], a]
+        if free_root:
+            for a in range(3):
+                root[a] = qpos[i, a]
+                lin[a] = qvel[i, a]
+                for b in range(3):
+                    rot[a, b] = xmat[i, root_body, 3 * a + b]
+            for a in range(3):  # free-joint angular velocity is in the body frame: ω_world = R ω_local
+                ang[a] = rot[a, 0] * qvel[i, 3] + rot[a, 1] * qvel[i, 4] + rot[a, 2] * qvel[i, 5]
+        amp_row(root, rot, lin, ang, jpos, jvel, key, out[i])
+
+
+@numba.njit(cache=True)
+def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_input, phase_input, time,
+                          duration, gate_hold, hold_start, hold_end, steps, limit, out, phase_out) -> None:
+    """The critic buffer (N, num_policy + 3) = [policy | phase, goal_active, episode_progress]; the
+    phase also into ``phase_out`` (N,)."""
+    for i in range(out.shape[0]):
+        for j in range(num_sensor):
+            out[i, j] = sensordata[i, offset + j]
+        col = num_sensor
+        phase = min(max(time[i] / duration[clip[i]], 0.0), 1.0)
+        phase_out[i] = phase
+        if hand_input:
+            out[i, col] = hand_sign[clip[i]]
+            col += 1
+        if phase_input:
+            out[i, col] = phase
+            col += 1
+        out[i, col] = phase
+        c = clip[i]
+        out[i, col + 1] = (not gate_hold) or (hold_start[c] <= time[i] <= hold_end[c])
+        out[i, col + 2] = steps[i] / limit[i]
