@@ -2,7 +2,8 @@
 
 All cases run in one process, interleaved (case A rep 1, case B rep 1, ..., A rep 2, ...) so machine
 noise hits them alike; the table gives the median over repeats of wall-clock rates, the ratios
-per repeat (median), the CPU cores the process got (CPU seconds / wall second) and the load average.
+per repeat (median), the share of the VecEnv's step spent inside MuJoCo's batch step ("physics"),
+the CPU cores the process got (CPU seconds / wall second) and the load average.
 
 * raw: ``mujoco.batch.Batch`` of ``pointing_task.build_model(embodiment)`` (the env's model, with its
   sensors), the same substeps (4 = 30 Hz control), the same threads, the env's action → PD-target map
@@ -35,6 +36,22 @@ def _timed(fn, steps: int) -> tuple[float, float]:
     return time.perf_counter() - wall, time.process_time() - cpu
 
 
+class _TimedBatch:
+    """Forwards to a ``mujoco.batch.Batch`` and adds up the wall time spent in ``step``."""
+
+    def __init__(self, batch):
+        self._batch, self.seconds = batch, 0.0
+
+    def __getattr__(self, name):
+        return getattr(self._batch, name)
+
+    def step(self, **kw):
+        t = time.perf_counter()
+        out = self._batch.step(**kw)
+        self.seconds += time.perf_counter() - t
+        return out
+
+
 def make_cases(embodiment: str, num_envs: int, threads: int, rng: np.random.Generator):
     import gymnasium
     import mujoco
@@ -43,6 +60,7 @@ def make_cases(embodiment: str, num_envs: int, threads: int, rng: np.random.Gene
     import pointing_task
 
     env = pointing_task.make_vec_env("Pointing-All-v0", num_envs, embodiment=embodiment, nthread=threads, seed=0)
+    env._batch = timed = _TimedBatch(env._batch)
     actions = [torch.from_numpy((0.3 * rng.standard_normal((num_envs, env.num_actions))).astype(np.float32))
                for _ in range(64)]
     model = pointing_task.build_model(embodiment)
@@ -59,6 +77,8 @@ def make_cases(embodiment: str, num_envs: int, threads: int, rng: np.random.Gene
     def vecenv(steps):
         for i in range(steps):
             env.step(actions[i % 64])
+
+    vecenv.timed = timed
 
     gym_env = gymnasium.vector.SyncVectorEnv(
         [lambda: gymnasium.make("Pointing-All-v0", embodiment=embodiment) for _ in range(num_envs)],
@@ -97,9 +117,13 @@ def main(argv=None) -> int:
                 steps[name] = max(10, int(args.seconds / (wall / 20)))
             rates = {name: [] for name in cases}
             util = {name: [] for name in cases}
+            physics_share = []
             for rep in range(args.repeats):
                 for name, fn in cases.items():
+                    before = fn.timed.seconds if hasattr(fn, "timed") else 0.0
                     wall, cpu = _timed(fn, steps[name])
+                    if hasattr(fn, "timed"):
+                        physics_share.append((fn.timed.seconds - before) / wall)
                     rates[name].append(steps[name] * n / wall)
                     util[name].append(cpu / wall)
                 print(f"  repeat {rep + 1}/{args.repeats}: " + ", ".join(
@@ -107,17 +131,18 @@ def main(argv=None) -> int:
             row = {"embodiment": embodiment, "num_envs": n, "threads": args.threads,
                    **{f"{k}_env_steps_per_s": statistics.median(v) for k, v in rates.items()},
                    **{f"{k}_cores_used": statistics.median(v) for k, v in util.items()},
+                   "vecenv_physics_share": statistics.median(physics_share),
                    "vecenv_over_raw": statistics.median(a / b for a, b in zip(rates["vecenv"], rates["raw"])),
                    "vecenv_over_gym_sync": statistics.median(
                        a / b for a, b in zip(rates["vecenv"], rates["gym_sync"]))}
             results.append(row)
     load_after = os.getloadavg()
     print(f"\n{'embodiment':11s} {'envs':>5s} {'raw':>9s} {'vecenv':>9s} {'gym_sync':>9s} "
-          f"{'vec/raw':>8s} {'vec/gym':>8s}  cores (raw/vec/gym)")
+          f"{'vec/raw':>8s} {'vec/gym':>8s} {'physics':>8s}  cores (raw/vec/gym)")
     for r in results:
         print(f"{r['embodiment']:11s} {r['num_envs']:5d} {r['raw_env_steps_per_s']:9,.0f} "
               f"{r['vecenv_env_steps_per_s']:9,.0f} {r['gym_sync_env_steps_per_s']:9,.0f} "
-              f"{r['vecenv_over_raw']:8.2f} {r['vecenv_over_gym_sync']:8.1f}  "
+              f"{r['vecenv_over_raw']:8.2f} {r['vecenv_over_gym_sync']:8.1f} {r['vecenv_physics_share']:8.0%}  "
               f"{r['raw_cores_used']:.2f}/{r['vecenv_cores_used']:.2f}/{r['gym_sync_cores_used']:.2f}")
     print(f"load average (1, 5, 15 min) before {tuple(round(x, 2) for x in load_before)}, "
           f"after {tuple(round(x, 2) for x in load_after)}; {os.cpu_count()} CPUs")

@@ -14,7 +14,10 @@ timed by the nearest training clip) and judged on
   the forearm points within 15° of the target (1.0 = the arm never leaves the pointing pose);
 * ``outside_pose_error_deg``: RMS joint-angle distance to the reference clip outside the hold.
 
-    python benchmarks/goal_gate_experiment.py [--minutes 5] [--envs 256] [--seed 0] [--out FILE.json]
+The ``reference`` row is the anchor: the reference clip itself, tracked by the PD controllers.
+
+    python benchmarks/goal_gate_experiment.py [--minutes 5] [--envs 256] [--seed 0] [--gates hold none]
+        [--style-weight 0.5] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -92,7 +95,7 @@ def _pre_reset_joints(env):
     env.step = step_with_joints
 
 
-def train(gate: str, minutes: float, num_envs: int, seed: int):
+def train(gate: str, minutes: float, num_envs: int, seed: int, style_weight: float = 0.5):
     from rsl_rl.runners import OnPolicyRunner
 
     from pointing_task import make_vec_env
@@ -100,7 +103,7 @@ def train(gate: str, minutes: float, num_envs: int, seed: int):
     torch.manual_seed(seed)
     env = make_vec_env("Pointing-All-v0", num_envs, goal_gate=gate, seed=seed)
     _pre_reset_joints(env)
-    proxy = ImitationProxy(env)
+    proxy = ImitationProxy(env, w_goal=1.0 - style_weight if style_weight < 1 else 0.5, w_style=style_weight)
     runner = OnPolicyRunner(proxy, copy.deepcopy(PPO_CFG), log_dir=None, device="cpu")
     start, iterations = time.perf_counter(), 0
     update = runner.alg.update
@@ -121,6 +124,18 @@ def train(gate: str, minutes: float, num_envs: int, seed: int):
     return runner.get_inference_policy(), iterations * num_envs * PPO_CFG["num_steps_per_env"]
 
 
+class ReferenceReplay:
+    """The anchor row: PD targets = the reference clip's next pose (the clip, physically simulated)."""
+
+    def __init__(self):
+        self.env = None
+
+    def __call__(self, obs):
+        env = self.env
+        q_ref, _ = env.library.joint_state(env._clip, env._time + env.step_dt)
+        return torch.from_numpy((q_ref[:, env._act_hinge] / env._act_scale).astype(np.float32))
+
+
 def evaluate(policy, gate: str) -> dict:
     from motions.dataset import load_dataset
     from pointing_task import make_vec_env
@@ -130,6 +145,8 @@ def evaluate(policy, gate: str) -> dict:
     targets = np.concatenate([test] + [test + np.random.default_rng(k).uniform(-0.1, 0.1, test.shape)
                                        for k in range(4)])
     env = make_vec_env("Pointing-All-v0", len(targets), goal_gate=gate, seed=123)
+    if isinstance(policy, ReferenceReplay):
+        policy.env = env
     obs = env.reset_to(targets)
     start, end = env._hold
     clip = env._clip.copy()
@@ -163,12 +180,15 @@ def main(argv=None) -> int:
     parser.add_argument("--minutes", type=float, default=5.0, help="training wall time per gate")
     parser.add_argument("--envs", type=int, default=256)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--gates", nargs="+", default=["hold", "none"], choices=["hold", "none"])
+    parser.add_argument("--style-weight", type=float, default=0.5,
+                        help="w_I of the imitation proxy; w_G = 1 − w_I (0: task reward only)")
     parser.add_argument("--out", help="write the results as JSON here")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    results = {}
-    for gate in ("hold", "none"):
-        policy, samples = train(gate, args.minutes, args.envs, args.seed)
+    results = {"reference": {"samples": 0, **evaluate(ReferenceReplay(), "none")}}
+    for gate in args.gates:
+        policy, samples = train(gate, args.minutes, args.envs, args.seed, args.style_weight)
         results[gate] = {"samples": samples, **evaluate(policy, gate)}
         print(gate, json.dumps(results[gate]), flush=True)
     print(f"\n{'gate':6s} {'samples':>9s} {'hold r_pt':>9s} {'angle°':>7s} {'outside pointing':>17s} {'pose err°':>9s}")

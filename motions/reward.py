@@ -19,31 +19,24 @@ def _is_torch(x) -> bool:
     return type(x).__module__.startswith("torch")
 
 
+def angle_between(a, b) -> np.ndarray:
+    """Angle between vectors, radians, as atan2(|a × b|, a · b), broadcasting over (..., 3) numpy."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
 @numba.njit(inline="always")
 def vector_angle(ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> float:
-    """Angle between two 3-vectors, radians: atan2(|a × b|, a · b), accurate near 0 and π.
+    """:func:`angle_between` of one pair of 3-vectors, for compiled loops (the environment's step).
 
-    The one scalar definition; the numpy path and the environment's compiled step both call it.
+    The same formula, atan2(|a × b|, a · b); tests hold the two equal to 1e-12. The numpy version
+    stays numpy because the shipped dataset's bytes depend on its exact rounding.
     """
     cx = ay * bz - az * by
     cy = az * bx - ax * bz
     cz = ax * by - ay * bx
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
-
-
-@numba.njit(cache=True)
-def _angle_rows(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    for i in range(a.shape[0]):
-        out[i] = vector_angle(a[i, 0], a[i, 1], a[i, 2], b[i, 0], b[i, 1], b[i, 2])
-
-
-def angle_between(a, b) -> np.ndarray:
-    """Angle between vectors, radians, broadcasting over (..., 3) numpy (see :func:`vector_angle`)."""
-    a, b = np.broadcast_arrays(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
-    shape = a.shape[:-1]
-    out = np.empty(int(np.prod(shape)))
-    _angle_rows(np.ascontiguousarray(a.reshape(-1, 3)), np.ascontiguousarray(b.reshape(-1, 3)), out)
-    return out.reshape(shape) if shape else out[0]
 
 
 def pointing_angle(elbow, wrist, target):
@@ -78,26 +71,18 @@ def pointing_reward(elbow, wrist, target):
 
 @numba.njit(inline="always")
 def r_pt_of_angle(angle: float) -> float:
-    """r_pt of one angle (radians): θ̂ = 1 − angle/π, r_pt = (e^θ̂ − 1)/e. The scalar definition."""
+    """r_pt of one angle (radians), for compiled loops: the formula of :func:`reward_from_angle`."""
     return (math.exp(1.0 - angle / math.pi) - 1.0) / math.e
 
 
-@numba.njit(cache=True)
-def _r_pt_rows(angle: np.ndarray, out: np.ndarray) -> None:
-    for i in range(angle.shape[0]):
-        out[i] = r_pt_of_angle(angle[i])
-
-
 def reward_from_angle(angle):
-    """r_pt of pointing angles ∠(V_HT, V_EH) in radians (numpy or torch, any shape)."""
+    """r_pt of pointing angles ∠(V_HT, V_EH) in radians (numpy or torch): θ̂ = 1 − angle/π, (e^θ̂ − 1)/e."""
+    theta_hat = 1.0 - angle / math.pi
     if _is_torch(angle):
         import torch
 
-        return (torch.exp(1.0 - angle / math.pi) - 1.0) / math.e  # the same formula, differentiable
-    a = np.asarray(angle, dtype=np.float64)
-    out = np.empty(a.size)
-    _r_pt_rows(np.ascontiguousarray(a.reshape(-1)), out)
-    return out.reshape(a.shape) if a.shape else out[0]
+        return (torch.exp(theta_hat) - 1.0) / math.e
+    return (np.exp(theta_hat) - 1.0) / math.e
 
 
 def reward_to_angle_deg(reward):

@@ -74,8 +74,10 @@ class PointingEnvCfg:
     hand_input: bool = True
     """Give the policy the reference clip's pointing hand (+1 right, −1 left): near the midline either
     hand is plausible, and r_G is paid for the clip's hand only."""
-    goal_gate: str = "hold"
-    """``"hold"``: r_G only while the reference clip holds its point; ``"none"``: at every step."""
+    goal_gate: str = "none"
+    """``"none"``: r_G at every step (the paper); ``"hold"``: only while the reference clip holds its
+    point. "none" learned more accurate holds with no loss of the gesture's structure in
+    ``benchmarks/goal_gate_experiment.py`` (docs/environment.md)."""
     episode_margin_s: float = 0.5
     """Episode length = the clip's duration plus this margin, seconds."""
     random_start_fraction: float = 0.25

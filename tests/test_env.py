@@ -56,6 +56,7 @@ def test_task_invariants(task_id):
     assert len(clips_seen) > 1 or env.library.num_clips == 1  # resets draw varying clips
 
 
+@pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is")
 @pytest.mark.parametrize("task_id", list_tasks())
 def test_gymnasium_task_passes_check_env(task_id):
     import gymnasium
@@ -64,6 +65,7 @@ def test_gymnasium_task_passes_check_env(task_id):
     check_env(gymnasium.make(task_id).unwrapped, skip_render_check=True)
 
 
+@pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is")
 def test_gymnasium_full_body_and_render():
     import gymnasium
     from gymnasium.utils.env_checker import check_env
@@ -252,3 +254,21 @@ def test_stock_rsl_rl_runner_trains_on_the_env(tmp_path):
     policy = runner.get_inference_policy()
     with torch.inference_mode():
         assert policy(env.get_observations()).shape == (16, env.num_actions)
+
+
+def test_amp_pairs_are_taken_before_the_reset():
+    env = make_vec_env("Pointing-Cluster5-v0", 4, random_start_fraction=1.0, seed=3, nthread=1)
+    f = env.amp_dim
+    prev = env.get_observations()["amp"]
+    saw_done = False
+    for _ in range(env.max_episode_length + 1):
+        obs, _, dones, extras = env.step(torch.zeros(4, env.num_actions))
+        pair = extras["amp_obs"]
+        torch.testing.assert_close(pair[:, :f], prev, rtol=0, atol=0)  # s_t = the last observation
+        live = ~dones
+        torch.testing.assert_close(pair[live, f:], obs["amp"][live], rtol=0, atol=0)
+        if dones.any():  # a done env's s_t+1 is the end of its episode, not the new start
+            saw_done = True
+            assert not torch.allclose(pair[dones, f:], obs["amp"][dones])
+        prev = obs["amp"]
+    assert saw_done

@@ -37,3 +37,17 @@ def test_angle_and_inverse():
     target = wrist + np.array([math.cos(angle), math.sin(angle), 0.0])
     assert pointing_angle(np.zeros(3), wrist, target) == pytest.approx(angle)
     assert reward_to_angle_deg(pointing_reward(np.zeros(3), wrist, target)) == pytest.approx(10.0)
+
+
+def test_compiled_scalars_equal_the_numpy_definitions():
+    from motions.reward import angle_between, r_pt_of_angle, reward_from_angle, vector_angle
+
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(200, 3)), rng.normal(size=(200, 3))
+    a[0], b[0] = [1, 0, 0], [2, 0, 0]  # parallel and opposite: the atan2 form is exact there
+    a[1], b[1] = [1, 0, 0], [-3, 0, 0]
+    ref = angle_between(a, b)
+    got = np.array([vector_angle(*x, *y) for x, y in zip(a, b)])
+    np.testing.assert_allclose(got, ref, atol=1e-12, rtol=0)
+    assert got[0] == 0.0 and got[1] == pytest.approx(math.pi)
+    np.testing.assert_allclose([r_pt_of_angle(x) for x in ref], reward_from_angle(ref), atol=1e-12, rtol=0)
