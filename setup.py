@@ -27,6 +27,8 @@ setup(
         "matplotlib>=3.8",
         "pyyaml>=6.0",
         "tqdm>=4.66",
+        "imageio>=2.30",
+        "imageio-ffmpeg>=0.5",  # ffmpeg inside the wheel: no apt ffmpeg needed for pointing render
     ],
     extras_require={"test": ["pytest>=8"]},
     entry_points={"console_scripts": ["pointing = experiments.cli:main"]},

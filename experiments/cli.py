@@ -16,8 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: offscreen rendering on headless machines
 
 EXIT_USAGE = 2
 
@@ -134,6 +137,52 @@ def cmd_tasks(args: argparse.Namespace) -> None:
     print(f"targets of the training clips of {args.dataset}; each episode adds a uniform 20 cm cube offset")
 
 
+def cmd_eval(args: argparse.Namespace) -> None:
+    from pointing_task.evaluation.run import evaluate, print_progress
+    from pointing_task.evaluation.systems import list_systems
+
+    unknown = [s for s in args.systems if s not in list_systems()]
+    if unknown:
+        raise CommandError(f"unknown system(s) {', '.join(unknown)}; available: {', '.join(list_systems())}")
+    if args.grid_per_axis < 2 or args.referential_targets < 1 or args.observers < 1:
+        raise CommandError("--grid-per-axis must be ≥ 2, --referential-targets and --observers ≥ 1")
+    metrics = evaluate(args.systems, args.out, dataset=args.dataset, grid_per_axis=args.grid_per_axis,
+                       referential_targets=args.referential_targets, observers=args.observers, seed=args.seed,
+                       progress=print_progress)
+    for name, s in metrics["systems"].items():
+        g, ref = s["grid"], s["referential"]
+        print(f"{name}: grid mean r_pt {g['mean_r_pt']:.3f} ({g['mean_angle_deg']:.1f}° mean, "
+              f"{g['median_angle_deg']:.1f}° median), Spearman r {s['kde_correlation']['spearman_r']:+.3f}, "
+              f"referential across {ref['across/forearm']['mean']:.2f} / side-by-side "
+              f"{ref['side_by_side/forearm']['mean']:.2f}, Fréchet {s['naturalness']['frechet_distance']:.3f}, "
+              f"{g['seconds']:.1f} s for the grid")
+    print(f"wrote {args.out}/metrics.json and the per-point CSVs ({metrics['dataset']['source']} data)")
+
+
+def cmd_report(args: argparse.Namespace) -> None:
+    from pointing_task.evaluation.report import build_report
+
+    if Path(args.out).suffix.lower() != ".pdf":
+        raise CommandError(f"--out must end in .pdf, got {args.out}")
+    build_report(args.dir, args.out, run=args.run)
+    print(f"wrote {args.out}")
+
+
+def cmd_render(args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from pointing_task.config import validate_targets
+    from pointing_task.evaluation.render import render_motion
+    from pointing_task.evaluation.systems import list_systems, load_system
+
+    if args.system not in list_systems():
+        raise CommandError(f"unknown system {args.system!r}; available: {', '.join(list_systems())}")
+    target = validate_targets(np.array([args.target]))[0]
+    motion = load_system(args.system).generate(target[None])[0]
+    path = render_motion(motion, target, args.out, fps=args.fps, width=args.width, height=args.height)
+    print(f"wrote {path}: {args.system} pointing at {target.tolist()} with the {motion.hand} hand")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from motions.dataset import DEFAULT_DATASET
 
@@ -146,6 +195,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dataset", default=str(DEFAULT_DATASET), help="dataset folder (default: the shipped one)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=cmd_tasks)
+
+    p = sub.add_parser("eval", help="evaluate systems: grid accuracy, KDE correlation, referential game, naturalness")
+    p.add_argument("--systems", nargs="+", required=True, help="system names (e.g. gt_nn ik)")
+    p.add_argument("--out", required=True, help="output folder (metrics.json and CSVs)")
+    p.add_argument("--dataset", default=str(DEFAULT_DATASET), help="dataset folder (default: the shipped one)")
+    p.add_argument("--grid-per-axis", type=int, default=10, help="grid points per axis (10 → 1000 points)")
+    p.add_argument("--referential-targets", type=int, default=100)
+    p.add_argument("--observers", type=int, default=20, help="simulated observers per condition")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("report", help="build the evaluation PDF from an evaluation folder")
+    p.add_argument("dir", help="folder written by `pointing eval`")
+    p.add_argument("--out", required=True, help="output PDF")
+    p.add_argument("--run", help="a training run folder (TensorBoard events) for training curves")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("render", help="render a system's gesture at a target as a video")
+    p.add_argument("system", help="system name (e.g. gt_nn, ik)")
+    p.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"), help="world metres")
+    p.add_argument("--out", required=True, help="output video (.mp4 or .gif)")
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.set_defaults(func=cmd_render)
 
     p = data.add_parser("synth", help="generate the synthetic pointing dataset")
     p.add_argument("--seed", type=int, default=0, help="random seed (0 gives the shipped dataset)")
@@ -182,6 +256,9 @@ def main(argv: list[str] | None = None) -> int:
     from motions.bvh import BVHError
     from motions.clip import ClipFormatError
     from pointing_task.clusters import ClusterError
+    from pointing_task.config import TargetError
+    from pointing_task.evaluation.render import RenderError
+    from pointing_task.evaluation.report import ReportError
 
     args = build_parser().parse_args(argv)
     import torch
@@ -189,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
     try:
         args.func(args)
-    except (CommandError, ClipFormatError, BVHError, ClusterError, FileExistsError, FileNotFoundError) as e:
+    except (CommandError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError, FileExistsError, FileNotFoundError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     return 0

@@ -135,8 +135,9 @@ def _perturb_direction(direction: np.ndarray, sd_deg: float, rng: np.random.Gene
 class PointingGenerator:
     """Generate synthetic pointing clips (see the module docstring)."""
 
-    def __init__(self, config: SynthConfig = SynthConfig()):
+    def __init__(self, config: SynthConfig = SynthConfig(), ik_iterations: int = 400):
         self.config = config
+        self.ik_iterations = ik_iterations  # the dataset uses 400; the rule-based IK pointer needs ~40
         self.ik = PointingIK()
         self.names = hinge_names(build_model("upper_body"))
         self.neutral = neutral_posture(self.names)
@@ -212,7 +213,7 @@ class PointingGenerator:
         aim_dir = _perturb_direction(target - eye, c.aim_noise_deg, rng)
         aim_point = eye + aim_dir * np.linalg.norm(target - eye)
         pose = self.ik.solve(aim_point, hand, self._posture_for(target), reach=reach,
-                             forearm_weight=forearm_weight)
+                             forearm_weight=forearm_weight, max_iterations=self.ik_iterations)
 
         travel = self._wrist_travel(pose.qpos, hand)
         t_pre = rng.uniform(*c.neutral_pre_s)

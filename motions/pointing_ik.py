@@ -45,6 +45,12 @@ class PointingPose:
     """IK iterations used."""
 
 
+TRUNK_POSTURE_COST = 0.5
+"""Posture cost of the abdomen hinges (arm hinges: 5e-3)."""
+NECK_POSTURE_COST = 0.1
+"""Posture cost of the neck hinges (the gaze task turns the head against it)."""
+
+
 class PointingIK:
     """Solve pointing poses on the upper-body model. Not thread-safe (one MjData)."""
 
@@ -119,7 +125,13 @@ class PointingIK:
         forearm = mink.LookAtTask(f"{hand}_lower_arm", "body", axis=(0.0, 0.0, -1.0), cost=forearm_weight)
         finger = mink.LookAtTask(f"{hand}_hand", "body", axis=(0.0, 0.0, -1.0), cost=0.05)
         gaze = mink.LookAtTask("head", "body", axis=(1.0, 0.0, 0.0), cost=0.2)
-        rest = mink.PostureTask(self.model, cost=np.full(self.model.nv, 5e-3))
+        # The arm is free to move (weak pull to the posture); the trunk and neck are held near the
+        # reference posture, else the solver uses them to meet the fingertip and gaze goals and pins
+        # them at their joint limits (found in the evaluation renders: abdomen at ±35°/±45°).
+        cost = np.full(self.model.nv, 5e-3)
+        cost[[self.dof_index(f"abdomen_{a}") for a in "xyz"]] = TRUNK_POSTURE_COST
+        cost[[self.dof_index(f"neck_{a}") for a in "xyz"]] = NECK_POSTURE_COST
+        rest = mink.PostureTask(self.model, cost=cost)
         rest.set_target(np.asarray(posture, dtype=np.float64))
         for task in (forearm, finger, gaze):
             task.set_target(target)

@@ -1,0 +1,79 @@
+"""Objective naturalness (the paper had only human ratings): distances to held-out ground truth.
+
+* **Fréchet kinematic distance** (FID-style, on motion statistics): every motion is resampled to
+  30 fps and cut into 0.5 s windows (stride 0.1 s). A window's feature vector is the mean and the sd,
+  over the window, of the per-frame features: the upper-body keypoints relative to the pelvis (head,
+  eyes, neck, chest, spine, shoulders, elbows, wrists, index tips; 13 × 3) and their world velocities
+  (13 × 3).
+  The distance between a system's windows and the GT clips' windows is
+  ‖μ₁ − μ₂‖² + Tr(Σ₁ + Σ₂ − 2 (Σ₁Σ₂)^½) (scipy ``sqrtm``; units m² and m²/s² mixed, as FID mixes
+  its features); 1e-8·I is added to both covariances so that a feature constant in one set does not
+  make the matrix square root singular. Left/right are not mirrored (both hands occur in both sets).
+* **Hand-speed profile**: the pointing wrist's speed over the gesture, time-normalised (start → end
+  of the motion, 100 samples); the mean profile of a system against the GT's mean profile: Pearson r
+  and RMSE (m/s), plus the mean peak speed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import linalg
+
+from pointing_task.evaluation.accuracy import wrist_speed
+
+FEATURE_KEYPOINTS = ("head", "eyes", "neck", "chest", "right_shoulder", "left_shoulder", "right_elbow",
+                     "left_elbow", "right_wrist", "left_wrist", "right_index_tip", "left_index_tip",
+                     "spine", "pelvis")
+FPS = 30.0
+WINDOW_S, STRIDE_S = 0.5, 0.1
+PROFILE_SAMPLES = 100
+
+
+def _resample(x: np.ndarray, fps: float, new_fps: float = FPS) -> np.ndarray:
+    t = np.arange(len(x)) / fps
+    t_new = np.arange(0.0, t[-1] + 1e-9, 1.0 / new_fps)
+    flat = x.reshape(len(x), -1)
+    return np.stack([np.interp(t_new, t, flat[:, j]) for j in range(flat.shape[1])], axis=1).reshape(
+        (len(t_new),) + x.shape[1:])
+
+
+def window_features(motion) -> np.ndarray:
+    """(num_windows, 2 · 2 · 3K) window statistics of one motion (see the module docstring)."""
+    idx = [motion.keypoint_names.index(n) for n in FEATURE_KEYPOINTS]
+    kp = _resample(motion.keypoints[:, idx], motion.fps)
+    pelvis = FEATURE_KEYPOINTS.index("pelvis")
+    rel = np.delete(kp - kp[:, pelvis][:, None], pelvis, axis=1)  # the pelvis itself would be a constant 0
+    vel = np.delete(np.gradient(kp, 1.0 / FPS, axis=0), pelvis, axis=1)
+    frame = np.concatenate([rel.reshape(len(kp), -1), vel.reshape(len(kp), -1)], axis=1)
+    w, s = int(round(WINDOW_S * FPS)), int(round(STRIDE_S * FPS))
+    starts = range(0, max(len(frame) - w, 0) + 1, s)
+    return np.array([np.concatenate([frame[a:a + w].mean(0), frame[a:a + w].std(0)]) for a in starts])
+
+
+def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Fréchet distance between Gaussians fitted to two sets of feature rows."""
+    mu1, mu2 = a.mean(0), b.mean(0)
+    eye = 1e-8 * np.eye(a.shape[1])  # features constant in one set (a welded root) make Σ singular
+    s1, s2 = np.cov(a, rowvar=False) + eye, np.cov(b, rowvar=False) + eye
+    covmean = linalg.sqrtm(s1 @ s2)
+    covmean = covmean.real
+    return float(np.sum((mu1 - mu2) ** 2) + np.trace(s1 + s2 - 2.0 * covmean))
+
+
+def speed_profile(motion) -> np.ndarray:
+    """(PROFILE_SAMPLES,) pointing-wrist speed over the time-normalised motion, m/s."""
+    speed = wrist_speed(motion.keypoint(f"{motion.hand}_wrist"), motion.fps)
+    return np.interp(np.linspace(0, 1, PROFILE_SAMPLES), np.linspace(0, 1, len(speed)), speed)
+
+
+def naturalness(motions, gt_motions) -> dict:
+    """Fréchet distance and speed-profile similarity of ``motions`` to ``gt_motions``."""
+    fd = frechet_distance(np.concatenate([window_features(m) for m in motions]),
+                          np.concatenate([window_features(m) for m in gt_motions]))
+    prof = np.mean([speed_profile(m) for m in motions], axis=0)
+    gt = np.mean([speed_profile(m) for m in gt_motions], axis=0)
+    return {"frechet_distance": fd, "speed_profile_r": float(np.corrcoef(prof, gt)[0, 1]),
+            "speed_profile_rmse_mps": float(np.sqrt(np.mean((prof - gt) ** 2))),
+            "peak_wrist_speed_mps": float(np.mean([speed_profile(m).max() for m in motions])),
+            "gt_peak_wrist_speed_mps": float(np.mean([speed_profile(m).max() for m in gt_motions])),
+            "mean_profile": prof.tolist(), "gt_mean_profile": gt.tolist()}

@@ -1,0 +1,209 @@
+"""``pointing report``: the evaluation PDF, built from an evaluation folder's files only.
+
+Pages: summary (ours beside the paper's numbers), grid-accuracy box plots (the paper's figure),
+train/test targets in 3-D, KDE and per-system accuracy flattened onto the x–z plane, the KDE
+correlation table, the referential tables, dataset and system speed profiles, and training curves
+when a run folder (TensorBoard events) is given.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
+
+from motions.clip import atomic_write_bytes  # noqa: E402
+from pointing_task.evaluation.run import METRICS  # noqa: E402
+
+A4 = (8.27, 11.69)
+
+
+class ReportError(ValueError):
+    """The folder is not a complete evaluation folder."""
+
+
+def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note: str = "") -> None:
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.95, title, fontsize=14, weight="bold")
+    ax = fig.add_axes([0.04, 0.25, 0.92, 0.65])
+    ax.axis("off")
+    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center")
+    table.auto_set_font_size(False)
+    table.set_fontsize(8)
+    table.scale(1.0, 1.4)
+    if note:
+        fig.text(0.06, 0.2, note, fontsize=8, wrap=True, va="top")
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def _load(folder: Path) -> tuple[dict, dict]:
+    if not (folder / METRICS).is_file():
+        raise ReportError(f"{folder} is not an evaluation folder (no {METRICS}); run `pointing eval` first")
+    metrics = json.loads((folder / METRICS).read_text())
+    grids = {}
+    for name in metrics["systems"]:
+        path = folder / f"grid_{name}.csv"
+        if not path.is_file():
+            raise ReportError(f"{path} is missing; the evaluation folder is incomplete")
+        grids[name] = pd.read_csv(path)
+    return metrics, grids
+
+
+def _training_curves(pdf, run: Path) -> None:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = sorted(run.rglob("events.out.tfevents.*"))
+    if not events:
+        raise ReportError(f"{run} has no TensorBoard event files")
+    acc = EventAccumulator(str(events[-1].parent))
+    acc.Reload()
+    tags = [t for t in acc.Tags()["scalars"] if not t.startswith("Perf/")][:12]
+    fig, axes = plt.subplots(4, 3, figsize=A4)
+    for ax, tag in zip(axes.ravel(), tags):
+        ev = acc.Scalars(tag)
+        ax.plot([e.step for e in ev], [e.value for e in ev], lw=1)
+        ax.set_title(tag, fontsize=7)
+        ax.tick_params(labelsize=6)
+    for ax in axes.ravel()[len(tags):]:
+        ax.axis("off")
+    fig.suptitle(f"Training curves: {run.name}")
+    fig.tight_layout()
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | os.PathLike | None = None) -> Path:
+    """Write the report PDF (atomically) from an evaluation folder; return its path."""
+    folder, out = Path(folder), Path(out)
+    metrics, grids = _load(folder)
+    systems = list(metrics["systems"])
+    paper = metrics["paper"]
+    buf = io.BytesIO()
+    with PdfPages(buf) as pdf:
+        ds = metrics["dataset"]
+        rows = []
+        for name in systems:
+            s = metrics["systems"][name]
+            ref = s["referential"]
+            rows.append([name, f"{s['grid']['mean_r_pt']:.3f}", f"{s['grid']['mean_angle_deg']:.1f}",
+                         f"{s['grid']['held_fraction']:.2f}", f"{s['kde_correlation']['spearman_r']:+.3f}",
+                         f"{ref['across/forearm']['mean']:.2f}", f"{ref['side_by_side/forearm']['mean']:.2f}",
+                         f"{s['naturalness']['frechet_distance']:.3f}", f"{s['naturalness']['speed_profile_r']:.2f}",
+                         str(paper["grid_mean_accuracy"].get(name, "–"))])
+        _table_page(pdf, "pointing-amp evaluation report",
+                    ["system", "grid r_pt", "angle °", "held", "Spearman", "ref. across", "ref. side",
+                     "Fréchet", "speed r", "paper r_pt"], rows,
+                    f"Data: {ds['source']} ({ds['num_train']} training, {ds['num_test']} test clips). {ds['note']}\n"
+                    f"Grid: {metrics['grid']['points']} points. KDE bandwidth (m): "
+                    + ", ".join(f"{k} {v:.3f}" for k, v in metrics["kde_bandwidth_m"].items())
+                    + " (paper: lateral {:.2f}, height {:.2f}, depth {:.2f}).".format(*paper["kde_bandwidth_m"])
+                    + f"\nReferential: {metrics['referential']['targets']} targets "
+                    f"× {metrics['referential']['observers']} simulated observers, forearm ray. The paper's numbers "
+                    "come from motion capture we do not have: they are reference points, not results on this data.")
+
+        fig, ax = plt.subplots(figsize=(8.27, 5.5))
+        ax.boxplot([grids[n]["r_pt"] for n in systems], tick_labels=systems, showfliers=True)
+        for i, n in enumerate(systems, start=1):
+            if n in paper["grid_mean_accuracy"]:
+                ax.plot(i, paper["grid_mean_accuracy"][n], "r*", ms=12, label="paper mean" if i == 1 else None)
+        ax.axhline((np.e - 1) / np.e, color="grey", ls=":", lw=1)
+        ax.set_ylabel("pointing accuracy r_pt (max (e−1)/e)")
+        ax.set_title("Accuracy over the 1000-point grid")
+        pdf.savefig(fig)
+        plt.close(fig)
+
+        train = pd.read_csv(folder / "train_targets.csv")
+        test = pd.read_csv(folder / "test_targets.csv")
+        fig = plt.figure(figsize=(8.27, 7))
+        ax = fig.add_subplot(projection="3d")
+        g = grids[systems[0]]
+        ax.scatter(g.x, g.y, g.z, s=1, c="lightgrey", label="grid")
+        ax.scatter(train.x, train.y, train.z, c="tab:blue", s=12, label="train targets")
+        ax.scatter(test.x, test.y, test.z, c="tab:red", s=16, label="test targets")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+        ax.legend()
+        ax.set_title("Targets: training (blue), test (red), grid (grey)")
+        pdf.savefig(fig)
+        plt.close(fig)
+
+        fig, axes = plt.subplots(len(systems) + 1, 1, figsize=A4)
+        axes = np.atleast_1d(axes)
+        for ax, (label, column, frame) in zip(axes, [("KDE density", "density", g)]
+                                              + [(f"{n} r_pt", "r_pt", grids[n]) for n in systems]):
+            flat = frame.assign(xr=frame.x.round(2), zr=frame.z.round(2)).groupby(["zr", "xr"])[column].mean()
+            img = flat.unstack()
+            im = ax.imshow(img.values, origin="lower", aspect="auto", cmap="coolwarm",
+                           extent=[img.columns.min(), img.columns.max(), img.index.min(), img.index.max()])
+            fig.colorbar(im, ax=ax)
+            ax.set_title(f"{label}, averaged over y", fontsize=9)
+            ax.set_xlabel("x (m)", fontsize=8)
+            ax.set_ylabel("z (m)", fontsize=8)
+        fig.tight_layout()
+        pdf.savefig(fig)
+        plt.close(fig)
+
+        rows = []
+        for name in systems:
+            c = metrics["systems"][name]["kde_correlation"]
+            p = paper["spearman_kde"].get(name)
+            rows.append([name, f"{c['spearman_r']:+.3f}", f"{c['p_value']:.2g}", str(c["n"]),
+                         f"{p[0]:+.3f}" if p else "–", p[1] if p else "–"])
+        for name, p in paper["spearman_kde"].items():
+            if name not in systems:
+                rows.append([f"{name} (paper only)", "–", "–", "–", f"{p[0]:+.3f}", p[1]])
+        _table_page(pdf, "Correlation of accuracy with training-target density (Spearman)",
+                    ["system", "Spearman r", "p", "n", "paper r", "paper p"], rows,
+                    "scipy gaussian_kde (Scott's rule) on the training targets, evaluated at the grid points; "
+                    "Spearman rank correlation with each point's r_pt.")
+
+        rows = []
+        for name in systems:
+            ref = metrics["systems"][name]["referential"]
+            vr = paper["referential_vr"].get(name)
+            for ray in metrics["referential"]["rays"]:
+                a, b = ref[f"across/{ray}"], ref[f"side_by_side/{ray}"]
+                rows.append([name, ray, f"{a['mean']:.2f} ± {a['sd']:.2f}", f"{b['mean']:.2f} ± {b['sd']:.2f}",
+                             f"{vr[0][0]:.2f} ± {vr[0][1]:.2f}" if vr else "–",
+                             f"{vr[1][0]:.2f} ± {vr[1][1]:.2f}" if vr else "–"])
+        _table_page(pdf, "Referential game: accuracy (mean ± sd over trials)",
+                    ["system", "ray", "across", "side-by-side", "paper VR across", "paper VR side"], rows,
+                    "Simulated observers (see pointing_task/evaluation/referential.py) pick the ball closest to the "
+                    "perceived ray at the pointing frame; chance is 1/3. The paper's column is its 39 VR participants.")
+
+        prof = pd.read_csv(folder / "profiles.csv")
+        dprof = pd.read_csv(folder / "dataset_profiles.csv")
+        fig, axes = plt.subplots(2, 1, figsize=A4)
+        u = np.linspace(0, 1, len(dprof))
+        for col in [c for c in dprof.columns if c.startswith("accuracy_")]:
+            axes[0].plot(u, dprof[col], label=col.split("_", 1)[1])
+        axes[0].set_title("Training clips: normalised accuracy over the gesture")
+        axes[0].legend()
+        for col in [c for c in dprof.columns if c.startswith("speed_")]:
+            axes[0].plot(u, dprof[col] / dprof[col].max(), ls="--", label=f"speed (norm.) {col.split('_', 1)[1]}")
+        v = np.linspace(0, 1, len(prof))
+        for col in prof.columns:
+            axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=col)
+        axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
+        axes[1].set_xlabel("normalised time")
+        axes[1].set_ylabel("m/s")
+        axes[1].legend()
+        fig.tight_layout()
+        pdf.savefig(fig)
+        plt.close(fig)
+
+        if run is not None:
+            _training_curves(pdf, Path(run))
+    atomic_write_bytes(out, buf.getvalue())
+    return out

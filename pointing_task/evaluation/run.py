@@ -1,0 +1,168 @@
+"""``pointing eval``: every instrument on every system, written to a folder of plain files.
+
+Output folder (built in a temp folder, renamed into place when complete):
+
+* ``metrics.json`` — dataset, grid and KDE facts, per-system summaries (grid accuracy, Spearman,
+  referential table, naturalness, timings), the paper's numbers for reference;
+* ``grid_<system>.csv`` — per grid point: x, y, z, density, r_pt, angle_deg, frame, held;
+* ``referential_<system>.csv`` — per trial: target, distractors, fraction of observers correct per
+  condition and ray;
+* ``profiles.csv`` — time-normalised mean wrist-speed profiles (systems and GT);
+* ``dataset_profiles.csv`` — the training clips' mean accuracy and wrist-speed profiles by hand;
+* ``train_targets.csv``, ``test_targets.csv`` — for the report's 3-D plot.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from motions.clip import default_mode
+from motions.dataset import DEFAULT_DATASET, load_dataset
+from pointing_task.evaluation import paper
+from pointing_task.evaluation.accuracy import cylinder_ranges, pointing_accuracy, spherical_grid
+from pointing_task.evaluation.density import density_correlation, kde_density
+from pointing_task.evaluation.naturalness import naturalness
+from pointing_task.evaluation.referential import CONDITIONS, RAYS, play, sample_trials
+from pointing_task.evaluation.systems import Motion, load_system
+
+METRICS = "metrics.json"
+CHUNK = 100  # targets generated at a time (bounds memory: a motion is ~300 frames × 22 keypoints)
+
+
+def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], None] | None, label: str):
+    rows = []
+    for start in range(0, len(targets), CHUNK):
+        chunk = targets[start:start + CHUNK]
+        for motion, target in zip(system.generate(chunk), chunk):
+            acc = pointing_accuracy(motion.keypoint(f"{motion.hand}_elbow"), motion.keypoint(f"{motion.hand}_wrist"),
+                                    target, motion.fps)
+            rows.append(acc)
+        if progress:
+            progress(f"{label}: {min(start + CHUNK, len(targets))}/{len(targets)}")
+    return rows
+
+
+def _dataset_profiles(ds) -> pd.DataFrame:
+    """Mean normalised accuracy and wrist speed over the gesture, by actor hand (the paper's data figure)."""
+    from motions.figures import actor_hand, gesture_profiles
+
+    dominant = ds.manifest.get("config", {}).get("dominant_hand", "right")
+    columns = {}
+    for which in ("dominant", "non-dominant"):
+        prof = [gesture_profiles(c) for c in ds.split("train") if not c.mirrored and actor_hand(c, dominant) == which]
+        if prof:
+            columns[f"accuracy_{which}"] = np.mean([p[0] for p in prof], axis=0)
+            columns[f"speed_{which}"] = np.mean([p[1] for p in prof], axis=0)
+    return pd.DataFrame(columns)
+
+
+def check_out_folder(out: Path) -> None:
+    """Refuse a file, or a non-empty folder that is not an evaluation folder."""
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"{out} exists and is a file; --out must be a folder")
+    if out.exists() and any(out.iterdir()) and not (out / METRICS).is_file():
+        raise FileExistsError(f"{out} is not an evaluation folder (no {METRICS}); choose an empty --out")
+
+
+def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.PathLike = DEFAULT_DATASET,
+             grid_per_axis: int = 10, referential_targets: int = 100, observers: int = 20, seed: int = 0,
+             system_options: dict | None = None, progress: Callable[[str], None] | None = None) -> dict:
+    """Evaluate systems and write the output folder; return the metrics dict."""
+    out = Path(out)
+    check_out_folder(out)
+    built = [load_system(name, **(system_options or {}).get(name, {})) for name in systems]  # fail early
+    ds = load_dataset(dataset)
+    train = ds.targets("train")
+    test_clips = ds.split("test")
+    grid = spherical_grid(train, grid_per_axis)
+    density, bandwidth = kde_density(train, grid)
+    ranges = cylinder_ranges(train)
+    ref_targets, distractors = sample_trials(referential_targets, ranges, np.random.default_rng(seed))
+    gt_motions = [Motion.from_clip(c) for c in test_clips]
+    test_targets = np.array([c.target for c in test_clips])
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    try:
+        pd.DataFrame(train, columns=list("xyz")).to_csv(tmp / "train_targets.csv", index=False)
+        pd.DataFrame(test_targets, columns=list("xyz")).to_csv(tmp / "test_targets.csv", index=False)
+        summaries, profiles = {}, {}
+        for system in built:
+            t0 = time.perf_counter()
+            acc = _generate_accuracy(system, grid, progress, f"{system.name} grid")
+            t_grid = time.perf_counter() - t0
+            r = np.array([a.r_pt for a in acc])
+            pd.DataFrame({"x": grid[:, 0], "y": grid[:, 1], "z": grid[:, 2], "density": density, "r_pt": r,
+                          "angle_deg": [a.angle_deg for a in acc], "frame": [a.frame for a in acc],
+                          "held": [a.held for a in acc]}).to_csv(tmp / f"grid_{system.name}.csv", index=False)
+            t0 = time.perf_counter()
+            ref_motions = system.generate(ref_targets)
+            game = play(ref_motions, ref_targets, distractors, np.random.default_rng(seed + 1), observers)
+            t_ref = time.perf_counter() - t0
+            table = {k: {"mean": v["mean"], "sd": v["sd"], "sd_over_observers": v["sd_over_observers"]}
+                     for k, v in game.items()}
+            ref_df = pd.DataFrame({**{f"target_{a}": ref_targets[:, i] for i, a in enumerate("xyz")},
+                                   **{f"distractor{j}_{a}": distractors[:, j, i] for j in range(2)
+                                      for i, a in enumerate("xyz")},
+                                   **{f"correct_{k.replace('/', '_')}": v["per_trial"] for k, v in game.items()}})
+            ref_df.to_csv(tmp / f"referential_{system.name}.csv", index=False)
+            if progress:
+                progress(f"{system.name}: referential game done")
+            nat = naturalness(system.generate(test_targets), gt_motions)
+            profiles[system.name] = nat.pop("mean_profile")
+            profiles["gt"] = nat.pop("gt_mean_profile")
+            summaries[system.name] = {
+                "kind": system.kind,
+                "grid": {"mean_r_pt": float(r.mean()), "median_r_pt": float(np.median(r)),
+                         "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
+                         "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
+                         "held_fraction": float(np.mean([a.held for a in acc])),
+                         "seconds": t_grid},
+                "kde_correlation": density_correlation(density, r),
+                "referential": table, "referential_seconds": t_ref,
+                "naturalness": nat,
+            }
+        pd.DataFrame(profiles).to_csv(tmp / "profiles.csv", index=False)
+        _dataset_profiles(ds).to_csv(tmp / "dataset_profiles.csv", index=False)
+        metrics = {
+            "format": "pointing-amp-eval", "format_version": 1,
+            "dataset": {"root": str(ds.root), "source": ds.manifest.get("source"), "note": ds.manifest.get("note"),
+                        "num_train": int(len(train)), "num_test": int(len(test_clips))},
+            "grid": {"points": int(len(grid)), "per_axis": grid_per_axis, "centre_m": [0.0, 0.0, 1.40],
+                     "limits_m": {a: [float(grid[:, i].min()), float(grid[:, i].max())] for i, a in enumerate("xyz")},
+                     "train_limits_m": {a: [float(train[:, i].min()), float(train[:, i].max())]
+                                        for i, a in enumerate("xyz")}},
+            "kde_bandwidth_m": bandwidth,
+            "referential": {"targets": referential_targets, "observers": observers, "conditions": list(CONDITIONS),
+                            "rays": list(RAYS), "cylinder": ranges, "seed": seed},
+            "systems": summaries,
+            "paper": {"grid_mean_accuracy": paper.GRID_MEAN_ACCURACY, "spearman_kde": paper.SPEARMAN_KDE,
+                      "referential_vr": paper.REFERENTIAL_VR, "kde_bandwidth_m": paper.SCOTT_BANDWIDTH},
+        }
+        (tmp / METRICS).write_text(json.dumps(metrics, indent=1) + "\n")
+        os.chmod(tmp, default_mode(directory=True))
+        if out.exists():
+            old = out.with_name(f".{out.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            out.rename(old)
+            tmp.rename(out)
+            shutil.rmtree(old)
+        else:
+            tmp.rename(out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return metrics
+
+
+def print_progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)

@@ -1,0 +1,151 @@
+"""Systems under evaluation: anything that turns world targets into motions.
+
+A *motion* is keypoints over time at a known fps (the clip format's keypoints), optionally with the
+full-body qpos that produced them (for rendering). Systems are registered by name;
+:func:`load_system` builds one. Kinematic systems here: ``gt_nn`` (the paper's GT nearest-neighbour
+baseline: the training clip with the nearest target, played back) and ``ik`` (a rule-based pointer:
+an IK pose that aims the forearm exactly at the target, minimum-jerk raise / hold / retract).
+Physics-based systems (AMP policies) register themselves when their issue lands and roll out in the
+environment in batch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from typing import Callable, Sequence
+
+import numpy as np
+
+from motions.clip import Clip
+from motions.dataset import DEFAULT_DATASET, load_dataset
+
+
+@dataclasses.dataclass
+class Motion:
+    """One generated gesture."""
+
+    keypoints: np.ndarray
+    """(T, K, 3) world positions, metres."""
+    keypoint_names: tuple[str, ...]
+    """(K,) names (the clip format's keypoint names)."""
+    fps: float
+    """Frames per second."""
+    hand: str
+    """The pointing hand, ``"left"`` or ``"right"``."""
+    qpos: np.ndarray | None = None
+    """(T, 37) full-body qpos when the system has it (rendering), else None."""
+
+    def keypoint(self, name: str) -> np.ndarray:
+        """(T, 3) trajectory of one keypoint."""
+        return self.keypoints[:, self.keypoint_names.index(name)]
+
+    @classmethod
+    def from_clip(cls, clip: Clip) -> "Motion":
+        return cls(clip.keypoints.astype(np.float64), tuple(clip.keypoint_names), float(clip.fps), clip.hand,
+                   clip.qpos.astype(np.float64))
+
+
+class System:
+    """Base class: ``generate(targets)`` maps (N, 3) world targets to N motions."""
+
+    name = "system"
+    kind = "kinematic"
+
+    def generate(self, targets: np.ndarray) -> list[Motion]:
+        raise NotImplementedError
+
+
+class GTNearestNeighbour(System):
+    """The training clip whose target is nearest to the test target, played back (paper's GT-nn).
+
+    Args:
+        dataset: dataset folder (its training clips, mirrors included).
+    """
+
+    name = "gt_nn"
+
+    def __init__(self, dataset: str | os.PathLike = DEFAULT_DATASET):
+        self.clips = load_dataset(dataset).split("train")
+        self.targets = np.array([c.target for c in self.clips])
+
+    def nearest(self, targets: np.ndarray) -> np.ndarray:
+        """(N, 3) → (N,) index of the training clip with the nearest target."""
+        t = np.atleast_2d(targets)
+        return np.argmin(np.linalg.norm(t[:, None] - self.targets[None], axis=-1), axis=1)
+
+    def generate(self, targets: np.ndarray) -> list[Motion]:
+        return [Motion.from_clip(self.clips[i]) for i in self.nearest(targets)]
+
+
+def rule_based_config():
+    """The IK pointer's gesture: the generator with every random choice fixed and the forearm rule."""
+    from motions.generator import SynthConfig
+
+    return SynthConfig(
+        forearm_weight=5.0, forearm_weight_jitter=0.0, aim_noise_deg=0.0, reach_m=(0.68, 0.68),
+        neutral_pre_s=(0.4, 0.4), raise_peak_speed_mps=(1.6, 1.6), hold_s=(1.0, 1.0),
+        retract_peak_speed_mps=(1.3, 1.3), neutral_post_s=(0.5, 0.5), dominant_speedup=1.0,
+        dominant_hold_factor=1.0, gaze_lead_s=(0.15, 0.15), distal_lag_s=(0.04, 0.04), sway_deg=(0.0, 0.0),
+        hold_drift_deg=(0.0, 0.0))
+
+
+class IKPointer(System):
+    """Rule-based pointing: right hand for targets on the right (y < 0), left otherwise; the IK pose
+    aims the forearm at the target; minimum-jerk raise, 1 s hold, retract (rule-based related work)."""
+
+    name = "ik"
+
+    def __init__(self):
+        from motions.generator import PointingGenerator
+
+        # 40 IK steps: the forearm is aimed to 0.05° by then (measured; the dataset uses 400)
+        self.generator = PointingGenerator(rule_based_config(), ik_iterations=40)
+
+    def generate(self, targets: np.ndarray) -> list[Motion]:
+        out = []
+        for target in np.atleast_2d(targets):  # kinematic: an IK solve per target (~10 ms each)
+            hand = "right" if target[1] < 0 else "left"
+            facts = {"azimuth_deg": math.degrees(math.atan2(target[1], target[0]))}
+            clip = self.generator.make_clip(np.asarray(target, dtype=np.float64), hand, facts,
+                                            np.random.default_rng(0))
+            out.append(Motion.from_clip(clip))
+        return out
+
+
+_SYSTEMS: dict[str, Callable[..., System]] = {}
+
+
+def register_system(name: str, factory: Callable[..., System]) -> None:
+    """Make a system loadable by name; a duplicate name is an error."""
+    if name in _SYSTEMS:
+        raise ValueError(f"system {name!r} is already registered")
+    _SYSTEMS[name] = factory
+
+
+def list_systems() -> list[str]:
+    """Names of the registered systems."""
+    return list(_SYSTEMS)
+
+
+def load_system(name: str, **options) -> System:
+    """Build a registered system: ``load_system("gt_nn", dataset=...)``."""
+    if name not in _SYSTEMS:
+        raise ValueError(f"unknown system {name!r}; registered: {', '.join(_SYSTEMS)}")
+    system = _SYSTEMS[name](**options)
+    system.name = name
+    return system
+
+
+register_system("gt_nn", GTNearestNeighbour)
+register_system("ik", IKPointer)
+
+
+def motions_hand_keypoints(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 3) elbow and wrist of the motion's pointing hand."""
+    return motion.keypoint(f"{motion.hand}_elbow"), motion.keypoint(f"{motion.hand}_wrist")
+
+
+__all__: Sequence[str] = ("Motion", "System", "GTNearestNeighbour", "IKPointer", "load_system",
+                          "register_system", "list_systems")
