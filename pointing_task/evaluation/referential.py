@@ -12,9 +12,10 @@ Rays: ``forearm`` (origin the wrist, direction elbow → wrist: what r_pt measur
 
 Perception noise: the true ray direction d is perturbed in the observer's view frame,
 d' = normalise(d + σ_image·(n₁ e₁ + n₂ e₂) + σ_depth·n₃ v), n ~ N(0, 1), v the observer's line of
-sight to the hand, e₁, e₂ ⊥ v. The image-plane components are seen (σ_image = tan 1°), the component
-along the line of sight must be inferred (σ_depth = tan 3°). These are chosen so that an exact
-pointer is read correctly in ≥ 95 % of trials, as the paper's best system was (96 %). Observer positions (the character at the
+sight to the hand, e₁, e₂ ⊥ v. The image-plane components are seen (σ_image = tan 0.5°), the
+component along the line of sight must be inferred (σ_depth = tan 1.5°). These are chosen so that an
+exact pointer is read correctly in 96–98 % of trials (measured on 60 trials × 10 observers), as the
+paper's best system was (96 %); with (1°, 3°) it would be ~90 %. Observer positions (the character at the
 origin facing +x): ``across`` — eyes at (2.5, 0, 1.6), facing the character; ``side_by_side`` — eyes
 at (0, ∓0.45, 1.6) beside the pointing shoulder, looking along +x. Each condition is played by
 ``num_observers`` observers (independent noise). Reported: the mean and sd over all 0/1 outcomes (the
@@ -29,8 +30,8 @@ from pointing_task.evaluation.accuracy import pointing_accuracy, sample_cylinder
 
 CONDITIONS = ("across", "side_by_side")
 RAYS = ("forearm", "eye_finger")
-SIGMA_IMAGE = float(np.tan(np.radians(1.0)))
-SIGMA_DEPTH = float(np.tan(np.radians(3.0)))
+SIGMA_IMAGE = float(np.tan(np.radians(0.5)))
+SIGMA_DEPTH = float(np.tan(np.radians(1.5)))
 DISTRACTOR_RANGE_M = (0.20, 0.40)
 
 

@@ -142,10 +142,13 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
         axes = np.atleast_1d(axes)
         for ax, (label, column, frame) in zip(axes, [("KDE density", "density", g)]
                                               + [(f"{n} r_pt", "r_pt", grids[n]) for n in systems]):
-            flat = frame.assign(xr=frame.x.round(2), zr=frame.z.round(2)).groupby(["zr", "xr"])[column].mean()
-            img = flat.unstack()
-            im = ax.imshow(img.values, origin="lower", aspect="auto", cmap="coolwarm",
-                           extent=[img.columns.min(), img.columns.max(), img.index.min(), img.index.max()])
+            bins = [np.linspace(frame.x.min(), frame.x.max(), 13), np.linspace(frame.z.min(), frame.z.max(), 13)]
+            total, xe, ze = np.histogram2d(frame.x, frame.z, bins=bins, weights=frame[column])
+            count, _, _ = np.histogram2d(frame.x, frame.z, bins=bins)
+            with np.errstate(invalid="ignore"):
+                mean = total / count  # the mean over y (and over the points in each x–z cell)
+            im = ax.imshow(mean.T, origin="lower", aspect="auto", cmap="coolwarm",
+                           extent=[xe[0], xe[-1], ze[0], ze[-1]])
             fig.colorbar(im, ax=ax)
             ax.set_title(f"{label}, averaged over y", fontsize=9)
             ax.set_xlabel("x (m)", fontsize=8)

@@ -1,0 +1,164 @@
+"""Evaluation instruments: the accuracy metric by hand, grid, KDE, referential game, naturalness,
+report and render."""
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.stats import gaussian_kde
+
+from pointing_task.evaluation import Motion, load_system, pointing_accuracy, spherical_grid
+from pointing_task.evaluation.accuracy import still_frames
+from pointing_task.evaluation.density import kde_density
+from pointing_task.evaluation.naturalness import naturalness
+from pointing_task.evaluation.referential import play, sample_trials
+from pointing_task.rewards import pointing_reward
+
+FPS = 60.0
+
+
+def _arc(phi_deg):
+    """Elbow at the origin, wrist on the unit circle at angles phi; target far along +x."""
+    phi = np.radians(np.asarray(phi_deg, dtype=float))
+    wrist = np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=1)
+    return np.zeros_like(wrist), wrist, np.array([100.0, 0.0, 0.0])
+
+
+def test_a_hold_beats_passing_through():
+    # sweep −60° → +60° in 1 s (wrist 2.1 m/s, through perfect alignment), then hold at 30° for 1 s
+    phi = np.r_[np.linspace(-60, 60, 60), np.linspace(60, 30, 15), np.full(60, 30.0)]
+    elbow, wrist, target = _arc(phi)
+    acc = pointing_accuracy(elbow, wrist, target, FPS)
+    held = pointing_reward(elbow[-1], wrist[-1], target)
+    assert acc.held and acc.frame >= 75 and acc.r_pt == pytest.approx(float(held), abs=1e-9)
+    # 30° (and the 1 m wrist → 100 m target parallax of ~0.25°): r_pt = (e^(1 − 30/180) − 1)/e ≈ 0.4648
+    assert acc.r_pt == pytest.approx((math.exp(1 - 30 / 180) - 1) / math.e, abs=2e-3)
+    assert acc.angle_deg == pytest.approx(30.0, abs=0.3)
+
+
+def test_no_hold_is_a_failure_not_skipped():
+    elbow, wrist, target = _arc(np.linspace(-90, 90, 120))  # 1.57 rad/s · 1 m: never below 0.5 m/s
+    acc = pointing_accuracy(elbow, wrist, target, FPS)
+    assert acc == (0.0, 180.0, -1, False)
+
+
+def test_the_stillness_window_is_0_15_s_around_the_frame():
+    speed_pattern = np.zeros(60, dtype=bool)
+    wrist = np.zeros((60, 3))
+    wrist[:, 0] = np.cumsum(np.where(np.arange(60) % 20 == 0, 0.05, 0.0))  # a jump every 20 frames (3 m/s)
+    still = still_frames(wrist, FPS)
+    # half window = round(0.15·60/2) = 4 (4.5 rounds to even); the jump at frame 20 makes frames 19–20
+    # fast (central differences), so frames 15 … 24 are not still, 10 … 14 are
+    assert not still[15:25].any() and still[10:15].all() and not speed_pattern.any()
+
+
+def test_grid_size_and_limits(shipped):
+    train = shipped.targets("train")
+    grid = spherical_grid(train)
+    assert grid.shape == (1000, 3)
+    lo, hi = train.min(0), train.max(0)
+    assert np.all(grid >= lo - 1e-9) and np.all(grid <= hi + 1e-9)
+    assert np.all(grid.max(0) - grid.min(0) >= 0.95 * (hi - lo))  # it spans the training extent
+
+
+def test_kde_bandwidth_is_scipys(shipped):
+    train = shipped.targets("train")
+    density, bw = kde_density(train, train[:5])
+    kde = gaussian_kde(train.T)
+    np.testing.assert_allclose([bw["x"], bw["y"], bw["z"]], np.sqrt(np.diag(kde.covariance)), rtol=1e-12)
+    np.testing.assert_allclose(density, kde(train[:5].T))
+    from pointing_task.clusters import load_clusters
+    assert bw["y"] == pytest.approx(load_clusters(shipped.root).scott_bandwidth_m["lateral"], abs=1e-6)
+
+
+def _static_pointer(origin, direction, hand="right"):
+    """A motion that holds an arm (and the eye–fingertip line) exactly along a ray."""
+    d = direction / np.linalg.norm(direction)
+    names = ("right_elbow", "right_wrist", "eyes", "right_index_tip", "left_elbow", "left_wrist")
+    pts = np.stack([origin - 0.25 * d, origin, origin - 0.5 * d, origin + 0.15 * d, origin, origin])
+    return Motion(np.repeat(pts[None], 30, axis=0), names, FPS, hand)
+
+
+def test_referential_game_oracle_and_random_pointers():
+    ranges = {"height_m": (0.3, 2.6), "azimuth_deg": (-80, 80), "radius_m": (1.6, 2.8)}
+    rng = np.random.default_rng(0)
+    targets, distractors = sample_trials(60, ranges, rng)
+    gap = np.linalg.norm(distractors - targets[:, None], axis=-1)
+    assert np.all((gap >= 0.2) & (gap <= 0.4))
+    hand = np.array([0.25, -0.3, 1.35])
+    oracle = [_static_pointer(hand, t - hand) for t in targets]
+    exact = play(oracle, targets, distractors, rng, num_observers=3, sigma_image=0.0, sigma_depth=0.0)
+    assert all(v["mean"] == 1.0 for v in exact.values())
+    noisy = play(oracle, targets, distractors, rng, num_observers=10)
+    assert all(v["mean"] >= 0.9 for v in noisy.values())  # the default observer reads exact pointing
+    random = [_static_pointer(hand, rng.normal(size=3)) for _ in targets]
+    chance = play(random, targets, distractors, rng, num_observers=10)
+    assert all(0.2 <= v["mean"] <= 0.47 for v in chance.values())  # 1/3 expected
+
+
+def test_naturalness_of_ground_truth_against_itself(shipped):
+    gt = [Motion.from_clip(c) for c in shipped.split("test")]
+    same = naturalness(gt, gt)
+    assert same["frechet_distance"] == pytest.approx(0.0, abs=1e-5) and same["speed_profile_r"] == pytest.approx(1.0)
+    ik = load_system("ik").generate(np.array([c.target for c in shipped.split("test")[:6]]))
+    other = naturalness(ik, gt)
+    assert other["frechet_distance"] > 0.05 and 0.5 < other["speed_profile_r"] <= 1.0
+
+
+def test_systems_generate_motions():
+    targets = np.array([[2.0, -0.6, 1.5], [1.8, 1.0, 0.6]])
+    for name in ("gt_nn", "ik"):
+        motions = load_system(name).generate(targets)
+        assert len(motions) == 2 and all(m.keypoints.shape[1:] == (22, 3) and m.fps > 0 for m in motions)
+    ik = load_system("ik").generate(targets)
+    assert [m.hand for m in ik] == ["right", "left"]
+    for m, t in zip(ik, targets):  # the rule-based pointer aims the forearm at the target
+        acc = pointing_accuracy(m.keypoint(f"{m.hand}_elbow"), m.keypoint(f"{m.hand}_wrist"), t, m.fps)
+        assert acc.held and acc.angle_deg < 1.0
+    with pytest.raises(ValueError, match="unknown system"):
+        load_system("nope")
+
+
+def _pointing(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "experiments.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=600, cwd=cwd)
+
+
+def test_eval_report_and_render_end_to_end(tmp_path):
+    out = tmp_path / "eval"
+    r = _pointing("eval", "--systems", "gt_nn", "ik", "--out", out, "--grid-per-axis", 3,
+                  "--referential-targets", 6, "--observers", 3)
+    assert r.returncode == 0, r.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["grid"]["points"] == 27 and set(metrics["systems"]) == {"gt_nn", "ik"}
+    assert metrics["dataset"]["source"] == "synthetic"
+    for name in ("grid_gt_nn.csv", "grid_ik.csv", "referential_ik.csv", "profiles.csv", "dataset_profiles.csv"):
+        assert (out / name).is_file(), name
+    r = _pointing("report", out, "--out", tmp_path / "report.pdf")
+    assert r.returncode == 0, r.stderr
+    assert shutil.which("pdftotext"), "pdftotext (poppler-utils) is needed; .ci/run installs it"
+    text = subprocess.run(["pdftotext", "-layout", str(tmp_path / "report.pdf"), "-"], capture_output=True,
+                          text=True, check=True).stdout
+    assert "Correlation of accuracy with training-target density" in text and "Referential game" in text
+    ik = metrics["systems"]["ik"]
+    assert f"{ik['grid']['mean_r_pt']:.3f}" in text and f"{ik['kde_correlation']['spearman_r']:+.3f}" in text
+    assert "+0.718" in text  # the paper's MoGlow correlation beside ours
+    r = _pointing("render", "gt_nn", "--target", 2.0, -0.5, 1.4, "--out", tmp_path / "g.mp4",
+                  "--width", 320, "--height", 240, "--fps", 10)
+    assert r.returncode == 0, r.stderr
+    import imageio.v3 as iio
+
+    frames = iio.imread(tmp_path / "g.mp4")
+    assert frames.ndim == 4 and frames.shape[0] >= 20 and frames.shape[1:] == (240, 320, 3) and frames.std() > 5
+    bad = [("eval", "--systems", "nope", "--out", tmp_path / "x"),
+           ("report", tmp_path, "--out", tmp_path / "r.pdf"),
+           ("render", "ik", "--target", 0, 0, -5, "--out", tmp_path / "bad.mp4")]
+    for args in bad:
+        r = _pointing(*args)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("pointing: error:"), (args, r.stderr)
+    assert not (tmp_path / "bad.mp4").exists() and not (tmp_path / "r.pdf").exists()
