@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motions.clip import Clip, ClipFormatError, atomic_write_bytes, default_mode, load_clip, save_clip
+from motions.clip import Clip, ClipFormatError, atomic_write_bytes, load_clip, replace_folder, save_clip
 
 MANIFEST = "manifest.json"
 SPLITS = ("train", "test")
@@ -85,15 +85,7 @@ def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, di
             if name == MANIFEST or "/" in name or name.startswith("."):
                 raise ValueError(f"extra dataset file name {name!r} is not allowed")
             atomic_write_bytes(tmp / name, data)
-        os.chmod(tmp, default_mode(directory=True))
-        if out.exists():
-            old = out.with_name(f".{out.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            out.rename(old)
-            tmp.rename(out)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out)
+        replace_folder(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out

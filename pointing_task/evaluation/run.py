@@ -26,7 +26,7 @@ from typing import Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from motions.clip import default_mode
+from motions.clip import replace_folder
 from motions.dataset import DEFAULT_DATASET, load_dataset
 from pointing_task.evaluation import paper
 from pointing_task.evaluation.accuracy import cylinder_ranges, pointing_accuracy, spherical_grid
@@ -150,15 +150,7 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
                       "referential_vr": paper.REFERENTIAL_VR, "kde_bandwidth_m": paper.SCOTT_BANDWIDTH},
         }
         (tmp / METRICS).write_text(json.dumps(metrics, indent=1) + "\n")
-        os.chmod(tmp, default_mode(directory=True))
-        if out.exists():
-            old = out.with_name(f".{out.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            out.rename(old)
-            tmp.rename(out)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out)
+        replace_folder(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return metrics
