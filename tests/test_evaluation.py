@@ -138,7 +138,12 @@ def test_eval_report_and_render_end_to_end(tmp_path):
     assert metrics["dataset"]["source"] == "synthetic"
     for name in ("grid_gt_nn.csv", "grid_ik.csv", "referential_ik.csv", "profiles.csv", "dataset_profiles.csv"):
         assert (out / name).is_file(), name
-    r = _pointing("report", out, "--out", tmp_path / "report.pdf")
+    from torch.utils.tensorboard import SummaryWriter
+
+    with SummaryWriter(str(tmp_path / "run")) as writer:  # a training run's curves (as rsl-rl logs them)
+        for it in range(5):
+            writer.add_scalar("Train/mean_reward", 0.1 * it, it)
+    r = _pointing("report", out, "--out", tmp_path / "report.pdf", "--run", tmp_path / "run")
     assert r.returncode == 0, r.stderr
     assert shutil.which("pdftotext"), "pdftotext (poppler-utils) is needed; .ci/run installs it"
     text = subprocess.run(["pdftotext", "-layout", str(tmp_path / "report.pdf"), "-"], capture_output=True,
@@ -147,6 +152,7 @@ def test_eval_report_and_render_end_to_end(tmp_path):
     ik = metrics["systems"]["ik"]
     assert f"{ik['grid']['mean_r_pt']:.3f}" in text and f"{ik['kde_correlation']['spearman_r']:+.3f}" in text
     assert "+0.718" in text  # the paper's MoGlow correlation beside ours
+    assert "Training curves" in text and "Train/mean_reward" in text
     r = _pointing("render", "gt_nn", "--target", 2.0, -0.5, 1.4, "--out", tmp_path / "g.mp4",
                   "--width", 320, "--height", 240, "--fps", 10)
     assert r.returncode == 0, r.stderr
