@@ -272,3 +272,21 @@ def test_amp_pairs_are_taken_before_the_reset():
             assert not torch.allclose(pair[dones, f:], obs["amp"][dones])
         prev = obs["amp"]
     assert saw_done
+
+
+@pytest.mark.parametrize("discriminator", ["mlp", "pfnn"])
+def test_ampppo_runs_on_the_pointing_env(discriminator):
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = make_vec_env("Pointing-Cluster2-v0", 8, seed=0, nthread=1)
+    cfg = {"num_steps_per_env": 8, "save_interval": 10, "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+           "algorithm": {"class_name": "rsl_amp:AMPPPO", "num_learning_epochs": 1, "num_mini_batches": 2,
+                         "amp_cfg": {"discriminator": discriminator, "hidden_dims": [32, 32], "batch_size": 64,
+                                     "replay_size": 256, "disc_steps": 1}},
+           "actor": {"class_name": "MLPModel", "hidden_dims": [32], "obs_normalization": True,
+                     "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.3}},
+           "critic": {"class_name": "MLPModel", "hidden_dims": [32], "obs_normalization": True}}
+    runner = OnPolicyRunner(env, cfg, log_dir=None, device="cpu")
+    assert runner.alg.amp_cfg.amp_dim == env.amp_dim
+    runner.learn(2)
+    assert runner.alg.replay.size == 128 and torch.isfinite(runner.alg.replay.pairs[:128]).all()

@@ -1,0 +1,176 @@
+"""AMP (Peng et al. 2021) as an extension of rsl-rl-lib's PPO, chosen by ``class_name``.
+
+``cfg["algorithm"] = {"class_name": "rsl_amp:AMPPPO", ..., "amp_cfg": {...}}`` and the stock
+``OnPolicyRunner`` drives it. The environment provides (see ``pointing_task.env``):
+``amp_dim``, ``extras["amp_obs"]`` = [φ(s_t), φ(s_t+1)] taken before any reset,
+``extras["amp_phase"]`` (phase of s_t) and ``sample_expert_amp(n) -> (pairs, phases)``.
+
+Per step: r = w_G · r_env + w_I · r_I, r_I = −log(max(1 − D, 1e−4)) × scale with D = sigmoid(logit)
+(BCE), or max(0, 1 − ¼ (logit − 1)²) × scale (LSGAN). Per update, after PPO's epochs:
+``disc_steps`` discriminator steps on ``batch_size`` policy rows (half this rollout, half the replay
+buffer) and ``batch_size`` expert rows: loss (BCE or LSGAN) + gradient penalty on expert inputs +
+logit regularisation + weight decay, with its own Adam; the inputs are normalised by a running
+mean/std updated from both sets. Checkpoints add the discriminator, its optimiser and normaliser.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from rsl_rl.algorithms import PPO
+from rsl_rl.modules.normalization import EmpiricalNormalization
+
+from rsl_amp.config import AMPConfig
+from rsl_amp.discriminator import MLPDiscriminator, PFNNDiscriminator
+from rsl_amp.replay import ReplayBuffer
+
+
+class AMPPPO(PPO):
+    """PPO plus an adversarial motion prior (see the module docstring)."""
+
+    def __init__(self, actor, critic, storage, amp_cfg: dict | None = None, **ppo_kwargs):
+        super().__init__(actor, critic, storage, **ppo_kwargs)
+        cfg = self.amp_cfg = AMPConfig.from_dict(amp_cfg)
+        if cfg.amp_dim < 1:
+            raise ValueError("amp_cfg.amp_dim is not set: build AMPPPO through construct_algorithm with an AMP env")
+        dim = 2 * cfg.amp_dim
+        if cfg.discriminator == "pfnn":
+            self.discriminator = PFNNDiscriminator(dim, cfg.hidden_dims, cfg.activation, cfg.pfnn_control_points,
+                                                   cfg.pfnn_cyclic)
+        else:
+            self.discriminator = MLPDiscriminator(dim, cfg.hidden_dims, cfg.activation)
+        self.discriminator.to(self.device)
+        self.amp_normalizer = EmpiricalNormalization(dim).to(self.device)
+        self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=cfg.learning_rate)
+        steps, envs = storage.num_transitions_per_env, storage.num_envs
+        # allocated here, outside inference mode (the rollout runs inside it)
+        self._rollout_pairs = torch.zeros(steps, envs, dim, device=self.device)
+        self._rollout_phase = torch.zeros(steps, envs, device=self.device)
+        self.replay = ReplayBuffer(cfg.replay_size, dim, self.device)
+        self.expert = None
+        """Callable n → (pairs, phases) of expert transitions (the env's ``sample_expert_amp``)."""
+        self._style_sum = torch.zeros((), device=self.device)
+        self._task_sum = torch.zeros((), device=self.device)
+        self._count = 0
+
+    @staticmethod
+    def construct_algorithm(obs, env, cfg: dict, device: str) -> "AMPPPO":
+        """rsl-rl's constructor, with ``amp_dim`` from the env and the env's expert sampler."""
+        cfg["algorithm"].setdefault("amp_cfg", {})
+        cfg["algorithm"]["amp_cfg"] = {**cfg["algorithm"]["amp_cfg"], "amp_dim": int(env.amp_dim)}
+        alg = PPO.construct_algorithm(obs, env, cfg, device)
+        alg.expert = env.sample_expert_amp
+        return alg
+
+    # ------------------------------------------------------------------ reward
+
+    def style_reward(self, pairs: torch.Tensor, phases: torch.Tensor) -> torch.Tensor:
+        """r_I of (N, 2F) pairs, (N,)."""
+        logits = self.discriminator(self.amp_normalizer(pairs), phases)
+        if self.amp_cfg.loss == "lsgan":
+            r = torch.clamp(1.0 - 0.25 * (logits - 1.0) ** 2, min=0.0)
+        else:
+            r = -torch.log(torch.clamp(1.0 - torch.sigmoid(logits), min=1e-4))
+        return r * self.amp_cfg.reward_scale
+
+    def process_env_step(self, obs, rewards, dones, extras) -> None:
+        pairs, phases = extras["amp_obs"].to(self.device), extras["amp_phase"].to(self.device)
+        style = self.style_reward(pairs, phases)
+        step = self.storage.step  # before super() advances it
+        self._rollout_pairs[step].copy_(pairs)
+        self._rollout_phase[step].copy_(phases)
+        cfg = self.amp_cfg
+        self._style_sum += style.mean()
+        self._task_sum += rewards.mean()
+        self._count += 1
+        log = extras.setdefault("log", {})
+        log["/amp/style_reward"] = style.mean()
+        log["/amp/task_reward"] = rewards.mean()
+        super().process_env_step(obs, cfg.task_reward_weight * rewards + cfg.style_reward_weight * style, dones, extras)
+
+    # ------------------------------------------------------------------ update
+
+    def _disc_loss(self, policy_pairs, policy_phase, expert_pairs, expert_phase) -> tuple[torch.Tensor, dict]:
+        cfg = self.amp_cfg
+        policy_x = self.amp_normalizer(policy_pairs)
+        expert_x = self.amp_normalizer(expert_pairs).requires_grad_(True)
+        d_policy = self.discriminator(policy_x, policy_phase)
+        d_expert = self.discriminator(expert_x, expert_phase)
+        if cfg.loss == "lsgan":
+            loss = 0.5 * (((d_expert - 1.0) ** 2).mean() + ((d_policy + 1.0) ** 2).mean())
+        else:
+            loss = 0.5 * (F.binary_cross_entropy_with_logits(d_expert, torch.ones_like(d_expert))
+                          + F.binary_cross_entropy_with_logits(d_policy, torch.zeros_like(d_policy)))
+        penalty = gradient_penalty(d_expert, expert_x)
+        logit_reg = self.discriminator.head_weights().pow(2).sum()
+        decay = sum(p.pow(2).sum() for name, p in self.discriminator.named_parameters() if "weight" in name)
+        total = loss + cfg.grad_penalty * penalty + cfg.logit_reg * logit_reg + cfg.weight_decay * decay
+        stats = {"amp_disc": loss.item(), "amp_grad_penalty": penalty.item(),
+                 "amp_acc_policy": (d_policy < 0).float().mean().item(),
+                 "amp_acc_expert": (d_expert > 0).float().mean().item(),
+                 "amp_logit_expert": d_expert.mean().item(), "amp_logit_policy": d_policy.mean().item()}
+        return total, stats
+
+    def update(self) -> dict[str, float]:
+        losses = super().update()  # PPO's epochs (this also clears the storage)
+        cfg = self.amp_cfg
+        rollout = self._rollout_pairs.reshape(-1, self._rollout_pairs.shape[-1])
+        rollout_phase = self._rollout_phase.reshape(-1)
+        n = cfg.batch_size
+        sums: dict[str, float] = {}
+        for _ in range(cfg.disc_steps):
+            take = torch.randint(0, rollout.shape[0], (n if self.replay.size == 0 else n // 2,), device=self.device)
+            policy, policy_phase = rollout[take], rollout_phase[take]
+            if self.replay.size:
+                old, old_phase = self.replay.sample(n - n // 2)
+                policy, policy_phase = torch.cat([policy, old]), torch.cat([policy_phase, old_phase])
+            expert, expert_phase = self.expert(n)
+            expert, expert_phase = expert.to(self.device), expert_phase.to(self.device)
+            self.amp_normalizer.update(torch.cat([policy, expert]))
+            total, stats = self._disc_loss(policy, policy_phase, expert, expert_phase)
+            self.disc_optimizer.zero_grad()
+            total.backward()
+            self.disc_optimizer.step()
+            for k, v in stats.items():
+                sums[k] = sums.get(k, 0.0) + v / cfg.disc_steps
+        self.replay.insert(rollout, rollout_phase)
+        if self._count:
+            sums["amp_style_reward"] = float(self._style_sum) / self._count
+            sums["amp_task_reward"] = float(self._task_sum) / self._count
+        self._style_sum.zero_()
+        self._task_sum.zero_()
+        self._count = 0
+        return {**losses, **sums}
+
+    # -------------------------------------------------------------- bookkeeping
+
+    def train_mode(self) -> None:
+        super().train_mode()
+        self.discriminator.train()
+        self.amp_normalizer.train()
+
+    def eval_mode(self) -> None:
+        super().eval_mode()
+        self.discriminator.eval()
+        self.amp_normalizer.eval()
+
+    def save(self) -> dict:
+        d = super().save()
+        d["discriminator_state_dict"] = self.discriminator.state_dict()
+        d["discriminator_optimizer_state_dict"] = self.disc_optimizer.state_dict()
+        d["amp_normalizer_state_dict"] = self.amp_normalizer.state_dict()
+        return d
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        iteration = super().load(loaded_dict, load_cfg, strict)
+        if load_cfg is None or load_cfg.get("discriminator", True):
+            self.discriminator.load_state_dict(loaded_dict["discriminator_state_dict"], strict=strict)
+            self.disc_optimizer.load_state_dict(loaded_dict["discriminator_optimizer_state_dict"])
+            self.amp_normalizer.load_state_dict(loaded_dict["amp_normalizer_state_dict"], strict=strict)
+        return iteration
+
+
+def gradient_penalty(logits: torch.Tensor, inputs: torch.Tensor) -> torch.Tensor:
+    """mean_i ‖∂ logit_i / ∂ x_i‖² (inputs must require grad; the graph is kept for backward)."""
+    grad, = torch.autograd.grad(logits.sum(), inputs, create_graph=True)
+    return grad.pow(2).sum(dim=-1).mean()
