@@ -29,6 +29,9 @@ setup(
         "tqdm>=4.66",
         "imageio>=2.30",
         "imageio-ffmpeg>=0.5",  # ffmpeg inside the wheel: no apt ffmpeg needed for pointing render
+        "onnx>=1.15",  # policy export (rsl-rl export_policy_to_onnx)
+        "onnxscript>=0.2",
+        "tensorboard>=2.14",
     ],
     extras_require={"test": ["pytest>=8"]},
     entry_points={"console_scripts": ["pointing = experiments.cli:main"]},

@@ -183,6 +183,17 @@ def cmd_render(args: argparse.Namespace) -> None:
     print(f"wrote {path}: {args.system} pointing at {target.tolist()} with the {motion.hand} hand")
 
 
+def cmd_train(args: argparse.Namespace) -> None:
+    from experiments.config import load_experiment
+    from experiments.train import train_experiment
+
+    exp = load_experiment(args.experiment, args.set)
+    for facts in train_experiment(exp, args.out, resume=args.resume):
+        print(f"{facts['task']}: {facts['iterations']} iterations, {facts['samples'] / 1e6:.2f} M samples, "
+              f"{facts['seconds'] / 60:.1f} min")
+    print(f"runs under {Path(args.out) / exp['name']}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from motions.dataset import DEFAULT_DATASET
 
@@ -195,6 +206,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dataset", default=str(DEFAULT_DATASET), help="dataset folder (default: the shipped one)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=cmd_tasks)
+
+    p = sub.add_parser("train", help="train the AMP policies of an experiment YAML")
+    p.add_argument("experiment", help="experiment YAML (experiments/*.yaml)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key, dotted (e.g. --set iterations=50 --set env.goal_gate=hold)")
+    p.add_argument("--resume", help="a run folder (one task, or the experiment folder) to continue")
+    p.add_argument("--out", default="runs", help="runs folder (default runs/)")
+    p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("eval", help="evaluate systems: grid accuracy, KDE correlation, referential game, naturalness")
     p.add_argument("--systems", nargs="+", required=True, help="system names (e.g. gt_nn ik)")
@@ -255,7 +274,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from motions.bvh import BVHError
     from motions.clip import ClipFormatError
+    from experiments.config import ExperimentError
     from pointing_task.clusters import ClusterError
+    from pointing_task.registry import TaskError
     from pointing_task.config import TargetError
     from pointing_task.evaluation.render import RenderError
     from pointing_task.evaluation.report import ReportError
@@ -266,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
     try:
         args.func(args)
-    except (CommandError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError, FileExistsError, FileNotFoundError) as e:
+    except (CommandError, ExperimentError, TaskError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError, FileExistsError, FileNotFoundError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     return 0

@@ -1,0 +1,9 @@
+# AMP-pfnn (paper §AMP-pfnn): phase-functioned discriminator, phase input, one policy per target
+# cluster (1 cluster(s) of the MeanShift partition); at test time the nearest training target's cluster.
+name: amp_pfnn_1
+clusters: 1
+env:
+  phase_input: true
+algorithm:
+  amp_cfg:
+    discriminator: pfnn

@@ -1,0 +1,134 @@
+"""Experiment YAML: what differs from the registered defaults, checked strictly.
+
+Top-level keys (all optional except ``name``):
+
+    name: amp_base              # run folder name
+    clusters: 1                 # 1: one policy on Pointing-All-v0; 3, 8, natural: one policy per cluster
+    num_envs: 256
+    iterations: 300             # PPO iterations per policy
+    seed: 0
+    env: {...}                  # PointingEnvCfg fields (phase_input, embodiment, goal_gate, ...)
+    runner: {...}               # num_steps_per_env, save_interval
+    algorithm: {...}            # PPO keyword arguments, and amp_cfg: {...} (rsl_amp.AMPConfig fields)
+    actor: {...}                # rsl-rl MLPModel kwargs (hidden_dims, activation, obs_normalization, distribution_cfg)
+    critic: {...}
+    update_threads: 2           # torch threads for the update (collection always uses 1)
+
+An unknown key at any level is an error that names it. ``--set a.b=value`` overrides (value parsed
+as YAML). :func:`resolve` returns the full rsl-rl train_cfg of every policy of the experiment.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+from pathlib import Path
+
+import yaml
+
+DEFAULTS = {
+    "name": None,
+    "clusters": 1,
+    "num_envs": 256,
+    "iterations": 300,
+    "seed": 0,
+    "env": {},
+    "runner": {"num_steps_per_env": 16, "save_interval": 50},
+    "algorithm": {"class_name": "rsl_amp:AMPPPO", "num_learning_epochs": 4, "num_mini_batches": 4,
+                  "clip_param": 0.2, "gamma": 0.99, "lam": 0.95, "value_loss_coef": 1.0, "entropy_coef": 0.0,
+                  "learning_rate": 3e-4, "max_grad_norm": 1.0, "schedule": "adaptive", "desired_kl": 0.01,
+                  "amp_cfg": {}},
+    "actor": {"class_name": "MLPModel", "hidden_dims": [256, 128], "activation": "elu", "obs_normalization": True,
+              "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.3}},
+    "critic": {"class_name": "MLPModel", "hidden_dims": [256, 128], "activation": "elu", "obs_normalization": True},
+    "update_threads": 2,
+}
+RUNNER_KEYS = {"num_steps_per_env", "save_interval"}
+MODEL_KEYS = {"class_name", "hidden_dims", "activation", "obs_normalization", "distribution_cfg"}
+
+
+class ExperimentError(ValueError):
+    """A bad experiment file or override."""
+
+
+def _merge(base: dict, over: dict, where: str, strict_keys: set | None) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if strict_keys is not None and k not in strict_keys:
+            raise ExperimentError(f"unknown key {where}{k!r}; allowed: {sorted(strict_keys)}")
+        out[k] = v
+    return out
+
+
+def _ppo_keys() -> set:
+    from rsl_rl.algorithms import PPO
+
+    return set(inspect.signature(PPO.__init__).parameters) - {"self", "actor", "critic", "storage", "device",
+                                                               "multi_gpu_cfg"} | {"class_name", "amp_cfg"}
+
+
+def load_experiment(path: str | Path, overrides: list[str] | None = None) -> dict:
+    """The experiment dict (defaults merged, overrides applied, every key checked)."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ExperimentError(f"{path}: no such experiment file") from None
+    except yaml.YAMLError as e:
+        raise ExperimentError(f"{path}: invalid YAML ({e})") from None
+    if not isinstance(raw, dict):
+        raise ExperimentError(f"{path}: the top level must be a mapping")
+    for item in overrides or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ExperimentError(f"--set {item!r}: expected key=value")
+        node = raw
+        parts = key.split(".")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ExperimentError(f"--set {key}: {p} is not a mapping")
+        node[parts[-1]] = yaml.safe_load(value)
+    exp = _merge(DEFAULTS, raw, "", set(DEFAULTS))
+    exp["runner"] = _merge(DEFAULTS["runner"], raw.get("runner", {}), "runner.", RUNNER_KEYS)
+    exp["algorithm"] = _merge(DEFAULTS["algorithm"], raw.get("algorithm", {}), "algorithm.", _ppo_keys())
+    for model in ("actor", "critic"):
+        exp[model] = _merge(DEFAULTS[model], raw.get(model, {}), f"{model}.", MODEL_KEYS)
+    if not exp["name"] or not isinstance(exp["name"], str):
+        raise ExperimentError(f"{path}: 'name' (a string) is required")
+    if str(exp["clusters"]) not in ("1", "3", "8", "natural"):
+        raise ExperimentError(f"clusters must be 1, 3, 8 or natural, got {exp['clusters']!r}")
+    for key in ("num_envs", "iterations"):
+        if not isinstance(exp[key], int) or exp[key] < 1:
+            raise ExperimentError(f"{key} must be a positive integer, got {exp[key]!r}")
+    from pointing_task.registry import TaskError, make_env_cfg
+    from rsl_amp import AMPConfig
+
+    try:
+        AMPConfig.from_dict({**exp["algorithm"]["amp_cfg"], "amp_dim": 1})  # checks its keys and choices
+        make_env_cfg("Pointing-All-v0", **exp["env"])  # checks the env overrides
+    except (ValueError, TaskError) as e:
+        raise ExperimentError(f"{path}: {e}") from None
+    return exp
+
+
+def task_ids(exp: dict) -> list[str]:
+    """The task of each policy: all clips, or one per cluster of the partition."""
+    from pointing_task.clusters import load_clusters
+    from pointing_task.registry import cluster_task_id
+
+    clusters = exp["clusters"]
+    if str(clusters) == "1":
+        return ["Pointing-All-v0"]
+    num = "natural" if clusters == "natural" else int(clusters)
+    dataset = exp["env"].get("dataset")
+    part = (load_clusters(dataset) if dataset else load_clusters()).partition(num)
+    return [cluster_task_id(k, num) for k in range(part.num_clusters)]
+
+
+def train_cfg(exp: dict) -> dict:
+    """The rsl-rl train_cfg of one policy of the experiment."""
+    return {"num_steps_per_env": exp["runner"]["num_steps_per_env"], "save_interval": exp["runner"]["save_interval"],
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "algorithm": copy.deepcopy(exp["algorithm"]), "actor": copy.deepcopy(exp["actor"]),
+            "critic": copy.deepcopy(exp["critic"]), "run_name": exp["name"]}

@@ -1,0 +1,90 @@
+"""``pointing train EXP.yaml``: one AMP policy per task of the experiment, with rsl-rl's runner.
+
+Run folder ``OUT/<name>/<task id>/``: ``config.yaml`` (the resolved experiment and train_cfg),
+TensorBoard events and ``model_<it>.pt`` checkpoints (rsl-rl), ``policy.onnx`` (exported at the end),
+``train.json`` (wall-clock, samples, commit). ``--resume`` continues from a run folder's newest
+checkpoint. Collection runs on one torch thread, the update on ``update_threads``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+import yaml
+
+from experiments.config import ExperimentError, task_ids, train_cfg
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def latest_checkpoint(run: Path) -> Path:
+    ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    if not ckpts:
+        raise ExperimentError(f"{run}: no model_*.pt checkpoint to resume from")
+    return ckpts[-1]
+
+
+def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, chunk: int = 10) -> dict:
+    """Train (or continue) one policy; return its train.json facts."""
+    from rsl_rl.runners import OnPolicyRunner
+    from tqdm import tqdm
+
+    from pointing_task import make_vec_env
+
+    torch.manual_seed(exp["seed"])
+    env = make_vec_env(task_id, exp["num_envs"], seed=exp["seed"], **exp["env"])
+    cfg = train_cfg(exp)
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "config.yaml").write_text(yaml.safe_dump({"experiment": exp, "task": task_id, "train_cfg": cfg,
+                                                     "env_cfg": env.cfg.__dict__}, sort_keys=False))
+    runner = OnPolicyRunner(env, copy.deepcopy(cfg), log_dir=str(run), device="cpu")
+    if resume:
+        runner.load(str(latest_checkpoint(run)))
+    update = runner.alg.update
+
+    def update_with_threads():
+        torch.set_num_threads(exp["update_threads"])
+        try:
+            return update()
+        finally:
+            torch.set_num_threads(1)
+
+    runner.alg.update = update_with_threads
+    start, done = time.perf_counter(), 0
+    total = exp["iterations"]
+    with tqdm(total=total, desc=task_id, unit="it", file=sys.stderr) as bar:
+        while done < total:
+            n = min(chunk, total - done)
+            runner.learn(n, init_at_random_ep_len=(done == 0 and not resume))
+            done += n
+            bar.update(n)
+    seconds = time.perf_counter() - start
+    runner.export_policy_to_onnx(str(run), "policy.onnx")
+    facts = {"task": task_id, "iterations": runner.current_learning_iteration + 1, "seconds": seconds,
+             "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": _commit()}
+    (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
+    return facts
+
+
+def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = None) -> list[dict]:
+    """Train every policy of the experiment under ``out/<name>/``."""
+    root = Path(out) / exp["name"]
+    tasks = task_ids(exp)
+    if resume is not None:
+        resume = Path(resume)
+        if resume.name in tasks:
+            return [train_task(exp, resume.name, resume, resume=True)]
+        return [train_task(exp, t, resume / t, resume=True) for t in tasks]
+    return [train_task(exp, t, root / t) for t in tasks]

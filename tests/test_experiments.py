@@ -1,0 +1,74 @@
+"""Experiment YAMLs and the training CLI (smoke training: a few iterations on a handful of envs)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from experiments.config import ExperimentError, load_experiment, task_ids, train_cfg
+
+EXPERIMENTS = sorted((Path(__file__).parent.parent / "experiments").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=[p.stem for p in EXPERIMENTS])
+def test_every_experiment_loads_and_builds(path):
+    from rsl_rl.runners import OnPolicyRunner
+
+    from pointing_task import make_vec_env
+
+    exp = load_experiment(path)
+    tasks = task_ids(exp)
+    assert len(tasks) == {"1": 1, "3": 3, "8": 8}.get(str(exp["clusters"]), len(tasks))
+    env = make_vec_env(tasks[0], 4, **exp["env"], nthread=1)
+    runner = OnPolicyRunner(env, train_cfg(exp), log_dir=None, device="cpu")
+    assert runner.alg.amp_cfg.discriminator == exp["algorithm"]["amp_cfg"].get("discriminator", "mlp")
+    assert env.cfg.phase_input == exp["env"].get("phase_input", True)
+
+
+def test_bad_keys_fail_naming_the_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nnum_env: 4\n")
+    with pytest.raises(ExperimentError, match="'num_env'"):
+        load_experiment(bad)
+    bad.write_text("name: x\nalgorithm:\n  learning_rat: 0.1\n")
+    with pytest.raises(ExperimentError, match="algorithm.'learning_rat'"):
+        load_experiment(bad)
+    bad.write_text("name: x\nalgorithm:\n  amp_cfg:\n    grad_penalt: 1\n")
+    with pytest.raises(ValueError, match="grad_penalt"):
+        load_experiment(bad)
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("name: x\n")
+    assert load_experiment(ok, ["iterations=7", "env.goal_gate=hold"])["env"]["goal_gate"] == "hold"
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "train", str(bad)], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().startswith("pointing: error:") and "grad_penalt" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "train", str(ok), "--set", "env.embodyment=x"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "embodyment" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
+    smoke = EXPERIMENTS[[p.stem for p in EXPERIMENTS].index("smoke")]
+    cmd = [sys.executable, "-m", "experiments.cli", "train", str(smoke), "--out", str(tmp_path)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    run = tmp_path / "smoke" / "Pointing-All-v0"
+    facts = json.loads((run / "train.json").read_text())
+    assert facts["iterations"] == 3 and (run / "policy.onnx").is_file() and (run / "config.yaml").is_file()
+    ckpt = torch.load(run / "model_2.pt", weights_only=False)
+    assert "discriminator_state_dict" in ckpt and ckpt["iter"] == 2
+    for name, value in ckpt["actor_state_dict"].items():
+        assert torch.isfinite(value).all(), name
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run))
+    events.Reload()
+    for tag in ("Loss/amp_disc", "Loss/surrogate", "Loss/value_function", "Loss/amp_style_reward"):
+        tag = tag if tag in events.Tags()["scalars"] else tag.replace("value_function", "value")
+        values = [e.value for e in events.Scalars(tag)]
+        assert values and all(v == v and abs(v) < 1e6 for v in values), tag
+    r = subprocess.run(cmd + ["--resume", str(run)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads((run / "train.json").read_text())["iterations"] == 5  # continued from iteration 2
