@@ -146,9 +146,15 @@ def cmd_eval(args: argparse.Namespace) -> None:
         raise CommandError(f"unknown system(s) {', '.join(unknown)}; available: {', '.join(list_systems())}")
     if args.grid_per_axis < 2 or args.referential_targets < 1 or args.observers < 1:
         raise CommandError("--grid-per-axis must be ≥ 2, --referential-targets and --observers ≥ 1")
+    options = {}
+    for item in args.policy_run:
+        name, sep, run = item.partition("=")
+        if not sep or name not in args.systems:
+            raise CommandError(f"--policy-run {item!r}: expected SYSTEM=RUN_FOLDER for one of --systems")
+        options[name] = {"run": run}
     metrics = evaluate(args.systems, args.out, dataset=args.dataset, grid_per_axis=args.grid_per_axis,
                        referential_targets=args.referential_targets, observers=args.observers, seed=args.seed,
-                       progress=print_progress)
+                       system_options=options, progress=print_progress)
     for name, s in metrics["systems"].items():
         g, ref = s["grid"], s["referential"]
         print(f"{name}: grid mean r_pt {g['mean_r_pt']:.3f} ({g['mean_angle_deg']:.1f}° mean, "
@@ -223,6 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--referential-targets", type=int, default=100)
     p.add_argument("--observers", type=int, default=20, help="simulated observers per condition")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--policy-run", action="append", default=[], metavar="SYSTEM=RUN",
+                   help="run folder of a trained system (default runs/<system>), e.g. amp_base=runs/amp_base")
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("report", help="build the evaluation PDF from an evaluation folder")

@@ -67,6 +67,8 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, chunk: 
     with tqdm(total=total, desc=task_id, unit="it", file=sys.stderr) as bar:
         while done < total:
             n = min(chunk, total - done)
+            if done or resume:  # rsl-rl's learn() starts at the last iteration index; move past it
+                runner.current_learning_iteration += 1
             runner.learn(n, init_at_random_ep_len=(done == 0 and not resume))
             done += n
             bar.update(n)

@@ -17,7 +17,7 @@ class AMPConfig:
     """F, the per-frame feature size (set from the env by ``AMPPPO.construct_algorithm``)."""
     discriminator: str = "mlp"
     """``"mlp"`` (AMP) or ``"pfnn"`` (phase-functioned, AMP-pfnn)."""
-    hidden_dims: tuple = (512, 256)
+    hidden_dims: tuple = (256, 128)
     """Hidden layer sizes of the discriminator."""
     activation: str = "relu"
     """Hidden activation: relu, elu, tanh, silu."""
@@ -33,9 +33,9 @@ class AMPConfig:
     """Weight of Σ w² of every discriminator weight (an explicit loss term)."""
     replay_size: int = 200_000
     """Capacity of the replay buffer of policy transitions (FIFO)."""
-    batch_size: int = 4096
+    batch_size: int = 1024
     """Policy and expert samples per discriminator step (policy: half rollout, half replay)."""
-    disc_steps: int = 4
+    disc_steps: int = 2
     """Discriminator steps per PPO update."""
     reward_scale: float = 2.0
     """Style reward scale: r_I = −log(max(1 − D, 1e−4)) × scale (BCE)."""

@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -71,4 +72,20 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
         assert values and all(v == v and abs(v) < 1e6 for v in values), tag
     r = subprocess.run(cmd + ["--resume", str(run)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert json.loads((run / "train.json").read_text())["iterations"] == 5  # continued from iteration 2
+    assert json.loads((run / "train.json").read_text())["iterations"] == 6  # continued after iteration 2
+    assert (run / "model_5.pt").is_file()
+
+    # the trained policy is a system of the evaluation module: batched physics rollouts
+    from pointing_task.evaluation import load_system
+
+    system = load_system("amp_base", run=str(tmp_path / "smoke"))
+    targets = np.array([[2.0, -0.5, 1.4], [1.8, 0.9, 0.8], [2.4, 0.0, 2.2]])
+    motions = system.generate(targets)
+    assert len(motions) == 3 and all(m.fps == 30.0 and m.qpos.shape[1] == 37 for m in motions)
+    assert all(np.isfinite(m.keypoints).all() and m.keypoints.shape[0] > 60 for m in motions)
+    out = tmp_path / "eval"
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "eval", "--systems", "amp_base", "gt_nn",
+                        "--policy-run", f"amp_base={tmp_path / 'smoke'}", "--out", str(out), "--grid-per-axis", "3",
+                        "--referential-targets", "3", "--observers", "2"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads((out / "metrics.json").read_text())["systems"]["amp_base"]["kind"] == "physics"

@@ -41,14 +41,15 @@ CHUNK = 100  # targets generated at a time (bounds memory: a motion is ~300 fram
 
 def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], None] | None, label: str):
     rows = []
-    for start in range(0, len(targets), CHUNK):
-        chunk = targets[start:start + CHUNK]
+    step = len(targets) if system.kind == "physics" else CHUNK  # physics: every target a parallel env
+    for start in range(0, len(targets), step):
+        chunk = targets[start:start + step]
         for motion, target in zip(system.generate(chunk), chunk):
             acc = pointing_accuracy(motion.keypoint(f"{motion.hand}_elbow"), motion.keypoint(f"{motion.hand}_wrist"),
                                     target, motion.fps)
             rows.append(acc)
         if progress:
-            progress(f"{label}: {min(start + CHUNK, len(targets))}/{len(targets)}")
+            progress(f"{label}: {min(start + step, len(targets))}/{len(targets)}")
     return rows
 
 

@@ -142,6 +142,16 @@ register_system("gt_nn", GTNearestNeighbour)
 register_system("ik", IKPointer)
 
 
+def _policy_system(run: str = "runs/amp_pfnn_8") -> System:
+    from pointing_task.evaluation.policy import PolicySystem
+
+    return PolicySystem(run)
+
+
+for _name in ("amp_base", "amp_no_runtime", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8"):
+    register_system(_name, lambda run=None, _name=_name: _policy_system(run or f"runs/{_name}"))
+
+
 def motions_hand_keypoints(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """(T, 3) elbow and wrist of the motion's pointing hand."""
     return motion.keypoint(f"{motion.hand}_elbow"), motion.keypoint(f"{motion.hand}_wrist")

@@ -1,0 +1,117 @@
+"""Learning evidence: train one cluster's AMP policy and record accuracy and style reward against
+wall-clock (the evaluation module's metric on the cluster's grid points).
+
+Every ``--eval-every`` minutes of training the deterministic policy is rolled out on the 1000-point
+grid's points whose nearest training target lies in the cluster (paper's dispatch), and the mean raw
+r_pt, its angle and the held fraction are recorded, with the mean style reward of the last
+iterations and the discriminator's accuracies. Evaluation time is not counted as training time.
+
+    python benchmarks/time_to_accuracy.py experiments/amp_pfnn_8.yaml --task Pointing-K8-Cluster3-v0 \\
+        --minutes 15 [--eval-every 2.5] [--out benchmarks/results/tta_amp_pfnn_8.json] [--set k=v ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("experiment")
+    parser.add_argument("--task", required=True)
+    parser.add_argument("--minutes", type=float, default=15.0)
+    parser.add_argument("--eval-every", type=float, default=2.5)
+    parser.add_argument("--set", action="append", default=[])
+    parser.add_argument("--run", default="/tmp/tta_run", help="where checkpoints go")
+    parser.add_argument("--out")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+
+    from rsl_rl.runners import OnPolicyRunner
+
+    from experiments.config import load_experiment, train_cfg
+    from motions.dataset import load_dataset
+    from pointing_task import make_vec_env
+    from pointing_task.clusters import nearest_cluster
+    from pointing_task.evaluation.accuracy import pointing_accuracy, spherical_grid
+    from pointing_task.evaluation.policy import rollout_motions
+    from pointing_task.registry import make_env_cfg
+
+    exp = load_experiment(args.experiment, args.set)
+    cfg = make_env_cfg(args.task, **exp["env"])
+    grid = spherical_grid(load_dataset().targets("train"))
+    if cfg.cluster is None:
+        points = grid
+    else:
+        points = grid[np.atleast_1d(nearest_cluster(grid, cfg.num_clusters)) == cfg.cluster]
+    torch.manual_seed(exp["seed"])
+    env = make_vec_env(args.task, exp["num_envs"], seed=exp["seed"], **exp["env"])
+    eval_env = make_vec_env(args.task, len(points), seed=1, **exp["env"])
+    runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
+    update = runner.alg.update
+    last = {}
+
+    def update_with_threads():
+        torch.set_num_threads(exp["update_threads"])
+        try:
+            out = update()
+            last.update(out)
+            return out
+        finally:
+            torch.set_num_threads(1)
+
+    runner.alg.update = update_with_threads
+
+    def evaluate():
+        motions = rollout_motions(runner.get_inference_policy(), eval_env, points)
+        acc = [pointing_accuracy(m.keypoint(f"{m.hand}_elbow"), m.keypoint(f"{m.hand}_wrist"), t, m.fps)
+               for m, t in zip(motions, points)]
+        return {"mean_r_pt": float(np.mean([a.r_pt for a in acc])), "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
+                "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
+                "held_fraction": float(np.mean([a.held for a in acc]))}
+
+    curve, trained, samples, iterations = [], 0.0, 0, 0
+    per_iteration = exp["num_envs"] * exp["runner"]["num_steps_per_env"]
+    curve.append({"minutes": 0.0, "samples": 0, **evaluate()})
+    print(json.dumps(curve[-1]), flush=True)
+    next_eval = args.eval_every
+    while trained < args.minutes:
+        t0 = time.perf_counter()
+        if iterations:
+            runner.current_learning_iteration += 1
+        runner.learn(10, init_at_random_ep_len=iterations == 0)
+        trained += (time.perf_counter() - t0) / 60
+        iterations += 10
+        samples += 10 * per_iteration
+        if trained >= next_eval or trained >= args.minutes:
+            point = {"minutes": round(trained, 2), "samples": samples, **evaluate(),
+                     "style_reward": last.get("amp_style_reward"), "task_reward": last.get("amp_task_reward"),
+                     "disc_acc_policy": last.get("amp_acc_policy"), "disc_acc_expert": last.get("amp_acc_expert")}
+            curve.append(point)
+            print(json.dumps(point), flush=True)
+            next_eval += args.eval_every
+    Path(args.run).mkdir(parents=True, exist_ok=True)
+    runner.save(str(Path(args.run) / "model_final.pt"))
+    result = {"experiment": exp["name"], "task": args.task, "grid_points": int(len(points)),
+              "samples_per_s": samples / (trained * 60), "curve": curve}
+    print(f"\n{'min':>6s} {'samples':>9s} {'r_pt':>6s} {'angle°':>7s} {'median°':>8s} {'held':>5s} {'style':>6s}")
+    for p in curve:
+        print(f"{p['minutes']:6.1f} {p['samples'] / 1e6:8.2f}M {p['mean_r_pt']:6.3f} {p['mean_angle_deg']:7.1f} "
+              f"{p['median_angle_deg']:8.1f} {p['held_fraction']:5.2f} {p.get('style_reward') or 0:6.2f}")
+    if args.out:
+        from motions.clip import atomic_write_bytes
+
+        atomic_write_bytes(Path(args.out), (json.dumps(result, indent=1) + "\n").encode())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""Physics-based systems: trained policies rolled out in the pointing environment, all targets at once.
+
+``rollout_motions(policy, env, targets)`` resets one env per target (``reset_to``: the target exactly,
+timing and initial pose from the nearest clip of the task), runs the deterministic policy for the
+episode length and records every keypoint (the model's sites) at the control rate. ``PolicySystem``
+loads the checkpoints of a ``pointing train`` run folder (one policy, or one per cluster) and sends
+each target to the policy of its nearest training target's cluster (paper).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from motions.humanoid import keypoint_names
+from motions.kinematics import full_body_qpos_names
+from pointing_task.evaluation.systems import Motion, System
+
+
+def _full_body_qpos(env, qpos: np.ndarray) -> np.ndarray:
+    """(T, nq_env) env qpos → (T, 37) full-body qpos (welded pelvis at rest, legs straight)."""
+    if env.cfg.embodiment == "full_body":
+        return qpos
+    names = full_body_qpos_names()
+    out = np.zeros((len(qpos), len(names)))
+    out[:, 2], out[:, 3] = env._pelvis_rest[2], 1.0
+    from motions.humanoid import hinge_names
+
+    cols = [names.index(n) for n in hinge_names(env.model)]
+    out[:, cols] = qpos
+    return out
+
+
+def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None) -> list[Motion]:
+    """Roll the policy out for every target in parallel (``env.num_envs == len(targets)``)."""
+    obs = env.reset_to(targets)
+    limit = env._limit.copy()
+    steps = int(limit.max())
+    names = keypoint_names(env.cfg.embodiment)
+    site_ids = [env.model.site(n).id for n in names]
+    keypoints = np.empty((steps + 1, env.num_envs, len(names), 3))
+    qpos = np.empty((steps + 1, env.num_envs, env.model.nq))
+    keypoints[0], qpos[0] = env._site_xpos[:, site_ids], env._qpos
+    for t in range(steps):
+        with torch.inference_mode():
+            actions = policy(obs)
+        env.advance(actions)
+        keypoints[t + 1], qpos[t + 1] = env._site_xpos[:, site_ids], env._qpos
+        obs = env.get_observations()
+    hands = ["right" if r else "left" for r in env._clip_right[env._clip]]
+    return [Motion(keypoints[:limit[i] + 1, i].copy(), tuple(names), env.cfg.control_hz, hand or hands[i],
+                   _full_body_qpos(env, qpos[:limit[i] + 1, i])) for i in range(env.num_envs)]
+
+
+def load_policy(run: str | Path, num_envs: int):
+    """(policy, env) of a ``pointing train`` run folder: its newest checkpoint, its env config."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    from pointing_task.registry import make_vec_env
+
+    run = Path(run)
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    exp = config["experiment"]
+    env = make_vec_env(config["task"], num_envs, **exp["env"])
+    runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
+    ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    if not ckpts:
+        raise FileNotFoundError(f"{run}: no model_*.pt checkpoint")
+    runner.load(str(ckpts[-1]))
+    return runner.get_inference_policy(), env
+
+
+class PolicySystem(System):
+    """The policies of an experiment folder (``runs/<name>``), dispatched by nearest cluster."""
+
+    kind = "physics"
+
+    def __init__(self, run: str | Path):
+        self.run = Path(run)
+        tasks = sorted(p.parent for p in self.run.glob("*/config.yaml"))
+        if not tasks:
+            raise FileNotFoundError(f"{self.run}: no trained policies (no */config.yaml); run `pointing train`")
+        self.tasks = {p.name: p for p in tasks}
+        exp = yaml.safe_load((tasks[0] / "config.yaml").read_text())["experiment"]
+        self.num_clusters = exp["clusters"]
+
+    def generate(self, targets: np.ndarray) -> list[Motion]:
+        from pointing_task.clusters import nearest_cluster
+        from pointing_task.registry import cluster_task_id
+
+        targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
+        if str(self.num_clusters) == "1":
+            labels = np.zeros(len(targets), dtype=int)
+        else:
+            labels = np.atleast_1d(nearest_cluster(targets, self.num_clusters))
+        out: list[Motion | None] = [None] * len(targets)
+        for k in np.unique(labels):
+            task = cluster_task_id(int(k), "natural" if self.num_clusters == "natural" else int(self.num_clusters))
+            if task not in self.tasks:
+                raise FileNotFoundError(f"{self.run}: no policy for {task}")
+            idx = np.flatnonzero(labels == k)
+            policy, env = load_policy(self.tasks[task], len(idx))
+            for i, motion in zip(idx, rollout_motions(policy, env, targets[idx])):
+                out[i] = motion
+        return out
