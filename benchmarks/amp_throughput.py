@@ -34,21 +34,13 @@ def main(argv=None) -> int:
     from rsl_rl.runners import OnPolicyRunner
 
     from experiments.config import load_experiment, train_cfg
+    from experiments.train import learn_more, use_update_threads
     from pointing_task import make_vec_env
 
     exp = load_experiment(args.experiment, args.set)
     env = make_vec_env(args.task, exp["num_envs"], seed=0, **exp["env"])
     runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
-    update = runner.alg.update
-
-    def update_with_threads():
-        torch.set_num_threads(exp["update_threads"])
-        try:
-            return update()
-        finally:
-            torch.set_num_threads(1)
-
-    runner.alg.update = update_with_threads
+    use_update_threads(runner, exp["update_threads"])
     steps = exp["runner"]["num_steps_per_env"]
     runner.learn(1)  # warm-up (numba compile, allocations)
     policy = runner.get_inference_policy()
@@ -60,8 +52,7 @@ def main(argv=None) -> int:
                 obs, _, _, _ = env.step(policy(obs))
 
     def amp_train():
-        runner.current_learning_iteration += 1
-        runner.learn(args.iterations)
+        learn_more(runner, args.iterations, continuing=True)
 
     rates = {"env_only": [], "amp_train": []}
     for rep in range(args.repeats):

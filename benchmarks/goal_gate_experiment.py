@@ -98,6 +98,7 @@ def _pre_reset_joints(env):
 def train(gate: str, minutes: float, num_envs: int, seed: int, style_weight: float = 0.5):
     from rsl_rl.runners import OnPolicyRunner
 
+    from experiments.train import use_update_threads
     from pointing_task import make_vec_env
 
     torch.manual_seed(seed)
@@ -106,16 +107,7 @@ def train(gate: str, minutes: float, num_envs: int, seed: int, style_weight: flo
     proxy = ImitationProxy(env, w_goal=1.0 - style_weight if style_weight < 1 else 0.5, w_style=style_weight)
     runner = OnPolicyRunner(proxy, copy.deepcopy(PPO_CFG), log_dir=None, device="cpu")
     start, iterations = time.perf_counter(), 0
-    update = runner.alg.update
-
-    def update_with_two_threads():  # the update is compute-bound; collection stays on one thread
-        torch.set_num_threads(2)
-        try:
-            return update()
-        finally:
-            torch.set_num_threads(1)
-
-    runner.alg.update = update_with_two_threads
+    use_update_threads(runner, 2)
     while time.perf_counter() - start < 60 * minutes:
         runner.learn(10, init_at_random_ep_len=iterations == 0)
         iterations += 10

@@ -38,10 +38,11 @@ def main(argv=None) -> int:
     from rsl_rl.runners import OnPolicyRunner
 
     from experiments.config import load_experiment, train_cfg
+    from experiments.train import learn_more, use_update_threads
     from motions.dataset import load_dataset
     from pointing_task import make_vec_env
     from pointing_task.clusters import nearest_cluster
-    from pointing_task.evaluation.accuracy import pointing_accuracy, spherical_grid
+    from pointing_task.evaluation.accuracy import spherical_grid
     from pointing_task.evaluation.policy import rollout_motions
     from pointing_task.registry import make_env_cfg
 
@@ -56,24 +57,12 @@ def main(argv=None) -> int:
     env = make_vec_env(args.task, exp["num_envs"], seed=exp["seed"], **exp["env"])
     eval_env = make_vec_env(args.task, len(points), seed=1, **exp["env"])
     runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
-    update = runner.alg.update
-    last = {}
-
-    def update_with_threads():
-        torch.set_num_threads(exp["update_threads"])
-        try:
-            out = update()
-            last.update(out)
-            return out
-        finally:
-            torch.set_num_threads(1)
-
-    runner.alg.update = update_with_threads
+    last: dict = {}
+    use_update_threads(runner, exp["update_threads"], record=last)
 
     def evaluate():
         motions = rollout_motions(runner.get_inference_policy(), eval_env, points)
-        acc = [pointing_accuracy(m.keypoint(f"{m.hand}_elbow"), m.keypoint(f"{m.hand}_wrist"), t, m.fps)
-               for m, t in zip(motions, points)]
+        acc = [m.accuracy(t) for m, t in zip(motions, points)]
         return {"mean_r_pt": float(np.mean([a.r_pt for a in acc])), "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
                 "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
                 "held_fraction": float(np.mean([a.held for a in acc]))}
@@ -85,9 +74,7 @@ def main(argv=None) -> int:
     next_eval = args.eval_every
     while trained < args.minutes:
         t0 = time.perf_counter()
-        if iterations:
-            runner.current_learning_iteration += 1
-        runner.learn(10, init_at_random_ep_len=iterations == 0)
+        learn_more(runner, 10, continuing=iterations > 0, random_start=iterations == 0)
         trained += (time.perf_counter() - t0) / 60
         iterations += 10
         samples += 10 * per_iteration

@@ -29,6 +29,35 @@ def _commit() -> str:
         return "unknown"
 
 
+def use_update_threads(runner, threads: int, record: dict | None = None) -> None:
+    """Run the algorithm's update on ``threads`` torch threads and everything else on one.
+
+    The update is compute-bound and gains from two cores; rollout inference on two threads collapses
+    10–50× when the other core is busy. ``record``, if given, receives each update's loss dict.
+    """
+    update = runner.alg.update
+
+    def update_with_threads():
+        torch.set_num_threads(threads)
+        try:
+            losses = update()
+            if record is not None:
+                record.update(losses)
+            return losses
+        finally:
+            torch.set_num_threads(1)
+
+    runner.alg.update = update_with_threads
+
+
+def learn_more(runner, iterations: int, continuing: bool, random_start: bool = False) -> None:
+    """``runner.learn(iterations)`` after earlier iterations (or a loaded checkpoint) without repeating
+    an index: rsl-rl's learn() starts at the last finished iteration, so move one past it first."""
+    if continuing:
+        runner.current_learning_iteration += 1
+    runner.learn(iterations, init_at_random_ep_len=random_start)
+
+
 def latest_checkpoint(run: Path) -> Path:
     ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
     if not ckpts:
@@ -52,24 +81,13 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, chunk: 
     runner = OnPolicyRunner(env, copy.deepcopy(cfg), log_dir=str(run), device="cpu")
     if resume:
         runner.load(str(latest_checkpoint(run)))
-    update = runner.alg.update
-
-    def update_with_threads():
-        torch.set_num_threads(exp["update_threads"])
-        try:
-            return update()
-        finally:
-            torch.set_num_threads(1)
-
-    runner.alg.update = update_with_threads
+    use_update_threads(runner, exp["update_threads"])
     start, done = time.perf_counter(), 0
     total = exp["iterations"]
     with tqdm(total=total, desc=task_id, unit="it", file=sys.stderr) as bar:
         while done < total:
             n = min(chunk, total - done)
-            if done or resume:  # rsl-rl's learn() starts at the last iteration index; move past it
-                runner.current_learning_iteration += 1
-            runner.learn(n, init_at_random_ep_len=(done == 0 and not resume))
+            learn_more(runner, n, continuing=bool(done or resume), random_start=(done == 0 and not resume))
             done += n
             bar.update(n)
     seconds = time.perf_counter() - start

@@ -117,7 +117,7 @@ def test_systems_generate_motions():
     ik = load_system("ik").generate(targets)
     assert [m.hand for m in ik] == ["right", "left"]
     for m, t in zip(ik, targets):  # the rule-based pointer aims the forearm at the target
-        acc = pointing_accuracy(m.keypoint(f"{m.hand}_elbow"), m.keypoint(f"{m.hand}_wrist"), t, m.fps)
+        acc = m.accuracy(t)
         assert acc.held and acc.angle_deg < 1.0
     with pytest.raises(ValueError, match="unknown system"):
         load_system("nope")

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 import yaml
 
-from motions.humanoid import keypoint_names
+from motions.humanoid import hinge_names, keypoint_names
 from motions.kinematics import full_body_qpos_names
 from pointing_task.evaluation.systems import Motion, System
 
@@ -28,8 +28,6 @@ def _full_body_qpos(env, qpos: np.ndarray) -> np.ndarray:
     names = full_body_qpos_names()
     out = np.zeros((len(qpos), len(names)))
     out[:, 2], out[:, 3] = env._pelvis_rest[2], 1.0
-    from motions.humanoid import hinge_names
-
     cols = [names.index(n) for n in hinge_names(env.model)]
     out[:, cols] = qpos
     return out

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pointing_task.evaluation.accuracy import pointing_accuracy, sample_cylinder, wrist_speed
+from pointing_task.evaluation.accuracy import sample_cylinder, wrist_speed
 
 CONDITIONS = ("across", "side_by_side")
 RAYS = ("forearm", "eye_finger")
@@ -62,8 +62,8 @@ def observer_eye(condition: str, hand: str) -> np.ndarray:
 
 def pointing_ray(motion, target: np.ndarray, ray: str) -> tuple[np.ndarray, np.ndarray]:
     """(origin, unit direction) of the ray at the gesture's pointing frame."""
-    elbow, wrist = motion.keypoint(f"{motion.hand}_elbow"), motion.keypoint(f"{motion.hand}_wrist")
-    acc = pointing_accuracy(elbow, wrist, target, motion.fps)
+    elbow, wrist = motion.pointing_arm()
+    acc = motion.accuracy(target)
     frame = acc.frame if acc.held else int(np.argmin(wrist_speed(wrist, motion.fps)))
     if ray == "forearm":
         origin, tip = wrist[frame], wrist[frame] + (wrist[frame] - elbow[frame])

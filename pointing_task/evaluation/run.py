@@ -29,7 +29,7 @@ import pandas as pd
 from motions.clip import replace_folder
 from motions.dataset import DEFAULT_DATASET, load_dataset
 from pointing_task.evaluation import paper
-from pointing_task.evaluation.accuracy import cylinder_ranges, pointing_accuracy, spherical_grid
+from pointing_task.evaluation.accuracy import cylinder_ranges, spherical_grid
 from pointing_task.evaluation.density import density_correlation, kde_density
 from pointing_task.evaluation.naturalness import naturalness
 from pointing_task.evaluation.referential import CONDITIONS, RAYS, play, sample_trials
@@ -45,9 +45,7 @@ def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], No
     for start in range(0, len(targets), step):
         chunk = targets[start:start + step]
         for motion, target in zip(system.generate(chunk), chunk):
-            acc = pointing_accuracy(motion.keypoint(f"{motion.hand}_elbow"), motion.keypoint(f"{motion.hand}_wrist"),
-                                    target, motion.fps)
-            rows.append(acc)
+            rows.append(motion.accuracy(target))
         if progress:
             progress(f"{label}: {min(start + step, len(targets))}/{len(targets)}")
     return rows

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 
@@ -40,6 +40,16 @@ class Motion:
     def keypoint(self, name: str) -> np.ndarray:
         """(T, 3) trajectory of one keypoint."""
         return self.keypoints[:, self.keypoint_names.index(name)]
+
+    def pointing_arm(self) -> tuple[np.ndarray, np.ndarray]:
+        """(T, 3) elbow and wrist of the pointing hand."""
+        return self.keypoint(f"{self.hand}_elbow"), self.keypoint(f"{self.hand}_wrist")
+
+    def accuracy(self, target: np.ndarray):
+        """The paper's accuracy of this gesture at ``target`` (:func:`pointing_accuracy`)."""
+        from pointing_task.evaluation.accuracy import pointing_accuracy
+
+        return pointing_accuracy(*self.pointing_arm(), target, self.fps)
 
     @classmethod
     def from_clip(cls, clip: Clip) -> "Motion":
@@ -152,10 +162,6 @@ for _name in ("amp_base", "amp_no_runtime", "amp_pfnn_1", "amp_pfnn_3", "amp_pfn
     register_system(_name, lambda run=None, _name=_name: _policy_system(run or f"runs/{_name}"))
 
 
-def motions_hand_keypoints(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
-    """(T, 3) elbow and wrist of the motion's pointing hand."""
-    return motion.keypoint(f"{motion.hand}_elbow"), motion.keypoint(f"{motion.hand}_wrist")
 
-
-__all__: Sequence[str] = ("Motion", "System", "GTNearestNeighbour", "IKPointer", "load_system",
+__all__ = ("Motion", "System", "GTNearestNeighbour", "IKPointer", "load_system",
                           "register_system", "list_systems")
