@@ -11,6 +11,7 @@ import numpy as np
 
 from motions.clip import atomic_write_bytes
 from motions.dataset import Dataset
+from motions.kinematics import point_speed
 from motions.reward import R_PT_MAX, pointing_reward
 
 PROFILE_SAMPLES = 101
@@ -22,7 +23,7 @@ def gesture_profiles(clip) -> tuple[np.ndarray, np.ndarray]:
     elbow = clip.keypoint(f"{clip.hand}_elbow")
     wrist = clip.keypoint(f"{clip.hand}_wrist")
     accuracy = pointing_reward(elbow, wrist, clip.target) / R_PT_MAX
-    speed = np.linalg.norm(np.gradient(wrist, 1.0 / clip.fps, axis=0), axis=1)
+    speed = point_speed(wrist, clip.fps)
     start, end = int(clip.phase_bounds[0]), int(clip.phase_bounds[3])
     frames = np.arange(start, end + 1)
     u = np.linspace(start, end, PROFILE_SAMPLES)

@@ -27,7 +27,7 @@ import numpy as np
 
 from motions.clip import Clip
 from motions.humanoid import PELVIS_HEIGHT, build_model, hinge_names
-from motions.kinematics import full_body_kinematics, full_body_qpos_names
+from motions.kinematics import full_body_kinematics, full_body_qpos_names, point_speed
 from motions.pointing_ik import PointingIK
 from motions.reward import angle_between, pointing_reward
 
@@ -288,7 +288,7 @@ class PointingGenerator:
         tip = keypoints[:, names_kp.index(f"{hand}_index_tip")]
         eyes = keypoints[:, names_kp.index("eyes")]
         r_pt = pointing_reward(elbow, wrist, target)
-        wrist_speed = np.linalg.norm(np.gradient(wrist, 1.0 / fps, axis=0), axis=1)
+        wrist_speed = point_speed(wrist, fps)
         mid_hold = (phase_bounds[1] + phase_bounds[2]) // 2
         params = {
             "generator": GENERATOR_VERSION,

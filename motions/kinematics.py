@@ -18,6 +18,11 @@ def full_body_qpos_names() -> tuple[str, ...]:
     return ROOT_QPOS_NAMES + hinge_names(build_model("full_body"))
 
 
+def point_speed(points: np.ndarray, fps: float) -> np.ndarray:
+    """(T, 3) trajectory → (T,) speed, m/s (central differences, one-sided at the ends)."""
+    return np.linalg.norm(np.gradient(np.asarray(points, dtype=np.float64), 1.0 / fps, axis=0), axis=-1)
+
+
 def embodiment_qpos(qpos_full: np.ndarray, embodiment: str) -> np.ndarray:
     """Select an embodiment's qpos from full-body qpos, (..., 37) → (..., nq of the embodiment).
 

@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from motions.kinematics import point_speed
 from motions.reward import pointing_reward, reward_to_angle_deg
 
 SPEED_LIMIT_MPS = 0.5
@@ -42,7 +43,7 @@ class Accuracy(NamedTuple):
 
 def wrist_speed(wrist: np.ndarray, fps: float) -> np.ndarray:
     """(T, 3) positions → (T,) speed, m/s (central differences, one-sided at the ends)."""
-    return np.linalg.norm(np.gradient(np.asarray(wrist, dtype=np.float64), 1.0 / fps, axis=0), axis=-1)
+    return point_speed(wrist, fps)
 
 
 def still_frames(wrist: np.ndarray, fps: float, speed_limit: float = SPEED_LIMIT_MPS,
