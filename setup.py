@@ -10,7 +10,8 @@ setup(
     long_description_content_type="text/markdown",
     python_requires=">=3.10",
     packages=find_packages(include=["pointing_task*", "rsl_amp*", "motions*", "experiments*"]),
-    package_data={"motions": ["synthetic/*.npz", "synthetic/*.json", "bvh_maps/*.yaml"]},
+    package_data={"motions": ["synthetic/*.npz", "synthetic/*.json", "bvh_maps/*.yaml"],
+                  "experiments": ["*.yaml", "policies/*/*/*"]},
     install_requires=[
         # torch: install torch==2.13.0 (the CPU wheel) *before* this package; see README.
         "torch>=2.6",

@@ -189,6 +189,83 @@ def cmd_render(args: argparse.Namespace) -> None:
     print(f"wrote {path}: {args.system} pointing at {target.tolist()} with the {motion.hand} hand")
 
 
+def cmd_point(args: argparse.Namespace) -> None:
+    import io
+
+    import numpy as np
+
+    from motions.clip import atomic_write_bytes
+    from motions.kinematics import full_body_qpos_names
+    from pointing_task.config import validate_targets
+    from pointing_task.evaluation.systems import list_systems, load_system
+
+    if args.system not in list_systems():
+        raise CommandError(f"unknown system {args.system!r}; available: {', '.join(list_systems())}")
+    for path, suffixes in ((args.out, (".npz",)), (args.video, (".mp4", ".gif"))):
+        if path and Path(path).suffix.lower() not in suffixes:
+            raise CommandError(f"{path}: must end in {' or '.join(suffixes)}")
+    target = validate_targets(np.array([args.target], dtype=np.float64))[0]
+    if args.policy_run and not args.system.startswith("amp_"):
+        raise CommandError(f"--policy-run is for the trained systems (amp_*), not {args.system!r}")
+    motion = load_system(args.system, **({"run": args.policy_run} if args.policy_run else {})).generate(target[None])[0]
+    acc = motion.accuracy(target)
+    if args.out:
+        buf = io.BytesIO()
+        arrays = {"keypoints": motion.keypoints.astype(np.float32), "keypoint_names": np.array(motion.keypoint_names),
+                  "fps": np.array(motion.fps), "hand": np.array(motion.hand), "target": target,
+                  "system": np.array(args.system), "r_pt": np.array(acc.r_pt), "angle_deg": np.array(acc.angle_deg),
+                  "pointing_frame": np.array(acc.frame)}
+        if motion.qpos is not None:
+            arrays |= {"qpos": motion.qpos.astype(np.float32), "qpos_names": np.array(full_body_qpos_names())}
+        np.savez_compressed(buf, **arrays)
+        atomic_write_bytes(Path(args.out), buf.getvalue())
+    if args.video:
+        from pointing_task.evaluation.render import render_motion
+
+        render_motion(motion, target, args.video)
+    held = f"frame {acc.frame} ({acc.frame / motion.fps:.2f} s)" if acc.held else "no still frame"
+    print(f"{args.system}: {motion.hand} hand at {target.tolist()}: r_pt {acc.r_pt:.3f}, {acc.angle_deg:.1f}° "
+          f"off, {held}; {len(motion.keypoints)} frames at {motion.fps:g} fps"
+          + "".join(f"; wrote {p}" for p in (args.out, args.video) if p))
+
+
+def cmd_ship(args: argparse.Namespace) -> None:
+    from experiments.train import ship_run
+
+    for path in ship_run(args.run, args.out):
+        print(f"shipped {path}")
+
+
+MAIN_EXPERIMENTS = ("amp_no_runtime", "amp_base", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8")
+
+
+def cmd_main(args: argparse.Namespace) -> None:
+    from experiments.config import load_experiment
+    from experiments.train import train_or_load
+    from pointing_task.evaluation.report import build_report
+    from pointing_task.evaluation.run import evaluate, print_progress
+    from pointing_task.evaluation.systems import SHIPPED_POLICIES
+
+    here = Path(__file__).parent
+    runs = {}
+    for name in args.experiments:
+        path = here / f"{name}.yaml"
+        if not path.exists():
+            raise CommandError(f"no experiment {name!r} ({path}); available: {', '.join(MAIN_EXPERIMENTS)}")
+        exp = load_experiment(path)
+        folder, trained = train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
+        print(f"{name}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
+        runs[name] = folder
+    systems = ["gt_nn", "ik", *args.experiments]
+    out = Path(args.out)
+    evaluate(systems, out / "eval", seed=args.seed, system_options={n: {"run": str(r)} for n, r in runs.items()},
+             grid_per_axis=args.grid_per_axis, referential_targets=args.referential_targets,
+             observers=args.observers, progress=print_progress)
+    curves = runs.get("amp_pfnn_8") or (next(iter(runs.values())) if runs else None)
+    build_report(out / "eval", out / "report.pdf", run=curves)
+    print(f"wrote {out / 'eval'}/metrics.json and {out / 'report.pdf'}")
+
+
 def cmd_train(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
     from experiments.train import train_experiment
@@ -220,6 +297,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", help="a run folder (one task, or the experiment folder) to continue")
     p.add_argument("--out", default="runs", help="runs folder (default runs/)")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("main", help="the main job: train-or-load every variant → evaluate → report PDF")
+    p.add_argument("--experiments", nargs="+", default=list(MAIN_EXPERIMENTS),
+                   help="experiments/<name>.yaml variants (default: all five)")
+    p.add_argument("--train", action="store_true", help="train even where runs/ or shipped policies exist")
+    p.add_argument("--out", default="runs", help="runs folder: <name>/ policies, eval/, report.pdf")
+    p.add_argument("--seed", type=int, default=0, help="evaluation seed")
+    p.add_argument("--grid-per-axis", type=int, default=10, help="grid points per axis (10 → 1000 points)")
+    p.add_argument("--referential-targets", type=int, default=100)
+    p.add_argument("--observers", type=int, default=20, help="simulated observers per condition")
+    p.set_defaults(func=cmd_main)
+
+    p = sub.add_parser("point", help="a gesture for one target: keypoints/qpos (.npz), optionally a video")
+    p.add_argument("target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="world metres")
+    p.add_argument("--system", default="amp_pfnn_8", help="system name (default amp_pfnn_8, the shipped policies)")
+    p.add_argument("--out", help="write keypoints, qpos and the accuracy to this .npz")
+    p.add_argument("--video", help="also render an .mp4 or .gif")
+    p.add_argument("--policy-run", help="a `pointing train` experiment folder (default: runs/<system>, else shipped)")
+    p.set_defaults(func=cmd_point)
+
+    p = sub.add_parser("ship", help="copy a run's inference files (config, train.json, policy.pt) to a folder")
+    p.add_argument("run", help="experiment run folder (runs/<name>)")
+    p.add_argument("--out", required=True, help="destination (experiments/policies/<name> to ship)")
+    p.set_defaults(func=cmd_ship)
 
     p = sub.add_parser("eval", help="evaluate systems: grid accuracy, KDE correlation, referential game, naturalness")
     p.add_argument("--systems", nargs="+", required=True, help="system names (e.g. gt_nn ik)")

@@ -9,9 +9,12 @@ checkpoint. Collection runs on one torch thread, the update on ``update_threads`
 from __future__ import annotations
 
 import copy
+import io
 import json
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -58,6 +61,49 @@ def learn_more(runner, iterations: int, continuing: bool, random_start: bool = F
     runner.learn(iterations, init_at_random_ep_len=random_start)
 
 
+POLICY_FILE = "policy.pt"
+"""The inference-only checkpoint of a trained policy (actor and its observation normaliser)."""
+
+
+def save_policy(runner, path: Path) -> None:
+    """Write the actor alone (what evaluation needs; ~1/6 of a full checkpoint), atomically."""
+    from motions.clip import atomic_write_bytes
+
+    buf = io.BytesIO()
+    torch.save({"actor_state_dict": runner.alg.get_policy().state_dict(), "iter": runner.current_learning_iteration,
+                "infos": None}, buf)
+    atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
+    """Copy the inference files (config.yaml, train.json, policy.pt, TensorBoard events) of every task of an experiment
+    run folder into ``dest`` (replaced atomically): what ``experiments/policies/`` holds."""
+    from motions.clip import replace_folder
+
+    run = Path(run)
+    tasks = sorted(p.parent for p in run.glob("*/train.json"))
+    if not tasks:
+        raise ExperimentError(f"{run}: no finished policies (no */train.json)")
+    missing = [t.name for t in tasks if not (t / POLICY_FILE).exists()]
+    if missing:
+        raise ExperimentError(f"{run}: no {POLICY_FILE} for {', '.join(missing)}")
+
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}."))
+    try:
+        for t in tasks:
+            (tmp / t.name).mkdir()
+            for name in ("config.yaml", "train.json", POLICY_FILE):
+                shutil.copy2(t / name, tmp / t.name / name)
+            for events in t.glob("events.out.tfevents.*"):  # the training curves (small), for the report
+                shutil.copy2(events, tmp / t.name / events.name)
+        replace_folder(tmp, dest)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return [dest / t.name for t in tasks]
+
+
 def latest_checkpoint(run: Path) -> Path:
     ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
     if not ckpts:
@@ -92,6 +138,7 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, chunk: 
             bar.update(n)
     seconds = time.perf_counter() - start
     runner.export_policy_to_onnx(str(run), "policy.onnx")
+    save_policy(runner, run / POLICY_FILE)
     facts = {"task": task_id, "iterations": runner.current_learning_iteration + 1, "seconds": seconds,
              "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": _commit()}
     (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
@@ -108,3 +155,21 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
             return [train_task(exp, resume.name, resume, resume=True)]
         return [train_task(exp, t, resume / t, resume=True) for t in tasks]
     return [train_task(exp, t, root / t) for t in tasks]
+
+
+def finished(folder: Path, exp: dict) -> bool:
+    """Whether ``folder`` holds a finished policy for every task of the experiment."""
+    return all((folder / t / "train.json").exists() and (folder / t / "config.yaml").exists() for t in task_ids(exp))
+
+
+def train_or_load(exp: dict, out: str | Path, shipped: str | Path | None, train: bool = False) -> tuple[Path, bool]:
+    """The folder of the experiment's policies and whether they were trained now: ``out/<name>`` if
+    finished there, else the shipped folder if finished, else train into ``out/<name>`` (always when
+    ``train``)."""
+    local = Path(out) / exp["name"]
+    if not train:
+        for folder in (local, Path(shipped) if shipped else None):
+            if folder is not None and finished(folder, exp):
+                return folder, False
+    train_experiment(exp, out)
+    return local, True

@@ -74,6 +74,11 @@ class PointingEnvCfg:
     hand_input: bool = True
     """Give the policy the reference clip's pointing hand (+1 right, −1 left): near the midline either
     hand is plausible, and r_G is paid for the clip's hand only."""
+    aim_input: bool = True
+    """Give the policy the clip hand's unit elbow→wrist and wrist→target directions (root frame), the
+    two vectors whose angle r_pt scores. The paper gives the target position only; with it the policy
+    must learn the forearm's geometry before it can aim (``benchmarks/time_to_accuracy.py`` with
+    ``--set env.aim_input=false``, docs/learner.md)."""
     goal_gate: str = "none"
     """``"none"``: r_G at every step (the paper); ``"hold"``: only while the reference clip holds its
     point. "none" learned more accurate holds with no loss of the gesture's structure in

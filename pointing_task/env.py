@@ -133,11 +133,11 @@ class PointingVecEnv(VecEnv):
         self._key_sites = np.array([site(n) for n in KEY_KEYPOINTS[cfg.embodiment]])
         self._pelvis_rest = m.body_pos[self._root_body].copy()
 
-        layout = observation_layout(len(bodies), len(names), cfg.hand_input, cfg.phase_input)
+        layout = observation_layout(len(bodies), len(names), cfg.hand_input, cfg.phase_input, cfg.aim_input)
         self.observation_layout = layout
         """(term, size) of the policy group, in order."""
         self.num_policy_obs = sum(s for _, s in layout)
-        self._num_sensor_obs = sum(s for n, s in layout if n not in ("hand", "phase"))
+        self._num_sensor_obs = sum(s for n, s in layout if n not in ("aim", "hand", "phase"))
         assert m.nsensordata == POLICY_SENSOR_OFFSET + self._num_sensor_obs, "sensor layout drifted"
         self.num_critic_obs = self.num_policy_obs + sum(s for _, s in CRITIC_EXTRA)
         self.amp_dim = amp_feature_size(len(names), len(self._key_sites))
@@ -263,7 +263,9 @@ class PointingVecEnv(VecEnv):
         kernels.assemble_observations(self._sensors, POLICY_SENSOR_OFFSET, self._num_sensor_obs, self._clip,
                                       self._hand_sign, cfg.hand_input, cfg.phase_input, self._time,
                                       self.library.clip_duration, cfg.goal_gate == "hold", *self._hold,
-                                      self._steps, self._limit, critic, self._phase_buf)
+                                      self._steps, self._limit, cfg.aim_input, self._site_xpos, self._xmat,
+                                      self._root_body, self._targets, self._clip_right, self._elbow, self._wrist,
+                                      critic, self._phase_buf)
         critic_t = torch.from_numpy(critic)
         return TensorDict({"policy": critic_t[:, :self.num_policy_obs].clone(), "critic": critic_t,
                            "amp": torch.from_numpy(self._amp.copy())}, batch_size=[self.num_envs], device=self.device)

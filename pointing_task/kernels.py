@@ -106,13 +106,25 @@ def amp_from_sim(rows, qpos, qvel, xmat, site_xpos, hinge_q, hinge_v, key_sites,
 
 @numba.njit(cache=True)
 def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_input, phase_input, time,
-                          duration, gate_hold, hold_start, hold_end, steps, limit, out, phase_out) -> None:
+                          duration, gate_hold, hold_start, hold_end, steps, limit, aim_input, site_xpos, xmat,
+                          root_body, targets, clip_right, elbow_sites, wrist_sites, out, phase_out) -> None:
     """The critic buffer (N, num_policy + 3) = [policy | phase, goal_active, episode_progress]; the
-    phase also into ``phase_out`` (N,)."""
+    phase also into ``phase_out`` (N,). ``aim``: the clip hand's unit elbow→wrist and wrist→target
+    directions in the root frame."""
     for i in range(out.shape[0]):
         for j in range(num_sensor):
             out[i, j] = sensordata[i, offset + j]
         col = num_sensor
+        if aim_input:
+            h = 1 if clip_right[clip[i]] else 0
+            e, w = elbow_sites[h], wrist_sites[h]
+            for k in range(2):
+                a = site_xpos[i, w] - site_xpos[i, e] if k == 0 else targets[i] - site_xpos[i, w]
+                norm = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) + 1e-9
+                for r in range(3):  # root frame: R^T a, R row-major in xmat
+                    out[i, col + r] = (xmat[i, root_body, r] * a[0] + xmat[i, root_body, 3 + r] * a[1]
+                                       + xmat[i, root_body, 6 + r] * a[2]) / norm
+                col += 3
         phase = min(max(time[i] / duration[clip[i]], 0.0), 1.0)
         phase_out[i] = phase
         if hand_input:

@@ -20,6 +20,8 @@ body_zaxis       3B      body z axes in the root frame  }
 body_lin_vel     3B      body origin velocities relative to the moving pelvis, root frame, m/s
 body_ang_vel     3B      body angular velocities relative to the pelvis, root frame, rad/s
 target           3       pointing target relative to the pelvis, root frame, m
+aim              6       (``aim_input``) the clip hand's unit elbow→wrist and wrist→target directions,
+                         root frame: r_pt is a function of their angle
 hand             1       (``hand_input``) +1 right hand, −1 left
 phase            1       (``phase_input``) p = t / T_clip in [0, 1]
 ===============  ======  ===================================================================
@@ -31,13 +33,16 @@ The ``critic`` group is the policy group followed by [phase, goal_active, episod
 from __future__ import annotations
 
 
-def observation_layout(num_bodies: int, num_joints: int, hand_input: bool, phase_input: bool) -> list[tuple[str, int]]:
+def observation_layout(num_bodies: int, num_joints: int, hand_input: bool, phase_input: bool,
+                       aim_input: bool = False) -> list[tuple[str, int]]:
     """(term, size) of the policy group, in order (see the module docstring)."""
     layout = [("root_height", 1), ("root_up", 3), ("root_lin_vel", 3), ("root_ang_vel", 3),
               ("joint_pos", num_joints), ("joint_vel", num_joints)]
     layout += [(name, 3 * num_bodies) for name in ("body_pos", "body_xaxis", "body_zaxis", "body_lin_vel",
                                                    "body_ang_vel")]
     layout.append(("target", 3))
+    if aim_input:
+        layout.append(("aim", 6))
     if hand_input:
         layout.append(("hand", 1))
     if phase_input:

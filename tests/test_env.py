@@ -172,6 +172,24 @@ def test_sensor_observations_match_hand_computation():
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, pelvis, vel, 1)  # local frame
         np.testing.assert_allclose(obs[i, start["root_lin_vel"]:start["root_lin_vel"] + 3], vel[3:], atol=1e-5)
+        # aim: the clip hand's forearm and wrist→target directions, root frame
+        side = "right" if env._clip_right[env._clip[i]] else "left"
+        elbow, wrist = d.site_xpos[m.site(f"{side}_elbow").id], d.site_xpos[m.site(f"{side}_wrist").id]
+        unit = lambda v: v / np.linalg.norm(v)  # noqa: E731
+        np.testing.assert_allclose(obs[i, start["aim"]:start["aim"] + 3], rot.T @ unit(wrist - elbow), atol=1e-5)
+        np.testing.assert_allclose(obs[i, start["aim"] + 3:start["aim"] + 6], rot.T @ unit(env.targets[i] - wrist),
+                                   atol=1e-5)
+
+
+def test_aim_input_switch():
+    on = make_vec_env("Pointing-All-v0", 2, nthread=1)
+    off = make_vec_env("Pointing-All-v0", 2, aim_input=False, nthread=1)
+    assert on.num_policy_obs == off.num_policy_obs + 6 and "aim" not in dict(off.observation_layout)
+    names = [n for n, _ in on.observation_layout]
+    aim = sum(size for _, size in on.observation_layout[:names.index("aim")])
+    a, b = on.get_observations()["policy"].numpy(), off.get_observations()["policy"].numpy()
+    np.testing.assert_array_equal(np.delete(a, np.arange(aim, aim + 6), axis=1), b)  # the rest is unchanged
+    np.testing.assert_allclose(np.linalg.norm(a[:, aim:aim + 6].reshape(2, 2, 3), axis=2), 1.0, atol=1e-6)
 
 
 def test_blow_up_resets_that_env_only_and_is_counted():

@@ -89,3 +89,28 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
                         "--referential-targets", "3", "--observers", "2"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads((out / "metrics.json").read_text())["systems"]["amp_base"]["kind"] == "physics"
+
+    # shipping keeps what evaluation needs (policy.pt: actor only), and gives the same gestures
+    shipped = tmp_path / "shipped" / "amp_base"
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "ship", str(tmp_path / "smoke"), "--out", str(shipped)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    files = sorted(p.name for p in (shipped / "Pointing-All-v0").iterdir())
+    assert any(f.startswith("events.out.tfevents.") for f in files)  # training curves for the report
+    assert {"config.yaml", "train.json", "policy.pt"} <= set(files) and not any(f.startswith("model_") for f in files)
+    slim = torch.load(shipped / "Pointing-All-v0" / "policy.pt", weights_only=False)
+    assert set(slim) == {"actor_state_dict", "iter", "infos"} and slim["iter"] == 5
+    again = load_system("amp_base", run=str(shipped)).generate(targets)
+    for m, n in zip(motions, again):
+        np.testing.assert_allclose(m.keypoints, n.keypoints, atol=1e-6)
+    gesture = tmp_path / "g.npz"
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "point", "2.0", "-0.5", "1.4", "--system", "amp_base",
+                        "--policy-run", str(shipped), "--out", str(gesture)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    with np.load(gesture) as g:
+        np.testing.assert_allclose(g["keypoints"], motions[0].keypoints, atol=1e-5)
+        assert g["qpos"].shape == (len(g["keypoints"]), 37) and str(g["hand"]) == motions[0].hand
+        assert float(g["r_pt"]) == pytest.approx(motions[0].accuracy(targets[0]).r_pt, abs=1e-6)
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "point", "2.0", "-0.5", "1.4", "--system", "ik",
+                        "--out", str(tmp_path / "g.txt")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "must end in .npz" in r.stderr

@@ -54,21 +54,29 @@ def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None) -
                    _full_body_qpos(env, qpos[:limit[i] + 1, i])) for i in range(env.num_envs)]
 
 
+def policy_checkpoint(run: str | Path) -> Path:
+    """The checkpoint of a task run folder that evaluation loads: the newest ``model_<it>.pt`` of a
+    training run, or ``policy.pt`` (actor only) of a shipped one."""
+    run = Path(run)
+    ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    if ckpts:
+        return ckpts[-1]
+    if (run / "policy.pt").exists():
+        return run / "policy.pt"
+    raise FileNotFoundError(f"{run}: no model_*.pt or policy.pt checkpoint")
+
+
 def load_policy(run: str | Path, num_envs: int):
-    """(policy, env) of a ``pointing train`` run folder: its newest checkpoint, its env config."""
+    """(policy, env) of a task folder of a ``pointing train`` run (or of the shipped policies)."""
     from rsl_rl.runners import OnPolicyRunner
 
     from pointing_task.registry import make_vec_env
 
     run = Path(run)
     config = yaml.safe_load((run / "config.yaml").read_text())
-    exp = config["experiment"]
-    env = make_vec_env(config["task"], num_envs, **exp["env"])
+    env = make_vec_env(config["task"], num_envs, **config["experiment"]["env"])
     runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
-    ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
-    if not ckpts:
-        raise FileNotFoundError(f"{run}: no model_*.pt checkpoint")
-    runner.load(str(ckpts[-1]))
+    runner.load(str(policy_checkpoint(run)), load_cfg={"actor": True, "discriminator": False})
     return runner.get_inference_policy(), env
 
 
@@ -85,10 +93,21 @@ class PolicySystem(System):
         self.tasks = {p.name: p for p in tasks}
         exp = yaml.safe_load((tasks[0] / "config.yaml").read_text())["experiment"]
         self.num_clusters = exp["clusters"]
+        self._policies: dict = {}
+
+    def describe(self) -> dict:
+        """The run folder and, per policy, its training facts (train.json: iterations, samples, time, commit)."""
+        import json
+
+        policies = {}
+        for task, folder in self.tasks.items():
+            facts = folder / "train.json"
+            policies[task] = json.loads(facts.read_text()) if facts.exists() else {}
+        return {"run": str(self.run), "clusters": self.num_clusters, "policies": policies}
 
     def generate(self, targets: np.ndarray) -> list[Motion]:
         from pointing_task.clusters import nearest_cluster
-        from pointing_task.registry import cluster_task_id
+        from pointing_task.registry import cluster_task_id, make_vec_env
 
         targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
         if str(self.num_clusters) == "1":
@@ -101,7 +120,12 @@ class PolicySystem(System):
             if task not in self.tasks:
                 raise FileNotFoundError(f"{self.run}: no policy for {task}")
             idx = np.flatnonzero(labels == k)
-            policy, env = load_policy(self.tasks[task], len(idx))
+            if task not in self._policies:  # one load per policy; the env is sized to the targets
+                self._policies[task], env = load_policy(self.tasks[task], len(idx))
+            else:
+                config = yaml.safe_load((self.tasks[task] / "config.yaml").read_text())
+                env = make_vec_env(task, len(idx), **config["experiment"]["env"])
+            policy = self._policies[task]
             for i, motion in zip(idx, rollout_motions(policy, env, targets[idx])):
                 out[i] = motion
         return out

@@ -60,23 +60,31 @@ def _load(folder: Path) -> tuple[dict, dict]:
 
 
 def _training_curves(pdf, run: Path) -> None:
+    """One page of TensorBoard scalars; every policy of the run (one per cluster) is a line."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    events = sorted(run.rglob("events.out.tfevents.*"))
-    if not events:
+    folders = sorted({e.parent for e in run.rglob("events.out.tfevents.*")})
+    if not folders:
         raise ReportError(f"{run} has no TensorBoard event files")
-    acc = EventAccumulator(str(events[-1].parent))
-    acc.Reload()
-    tags = [t for t in acc.Tags()["scalars"] if not t.startswith("Perf/")][:12]
+    series = []
+    for folder in folders:
+        acc = EventAccumulator(str(folder))
+        acc.Reload()
+        series.append((folder.name, acc))
+    tags = [t for t in series[0][1].Tags()["scalars"] if not t.startswith("Perf/")][:12]
     fig, axes = plt.subplots(4, 3, figsize=A4)
     for ax, tag in zip(axes.ravel(), tags):
-        ev = acc.Scalars(tag)
-        ax.plot([e.step for e in ev], [e.value for e in ev], lw=1)
+        for name, acc in series:
+            if tag in acc.Tags()["scalars"]:
+                ev = acc.Scalars(tag)
+                ax.plot([e.step for e in ev], [e.value for e in ev], lw=0.8, label=name)
         ax.set_title(tag, fontsize=7)
         ax.tick_params(labelsize=6)
     for ax in axes.ravel()[len(tags):]:
         ax.axis("off")
-    fig.suptitle(f"Training curves: {run.name}")
+    if len(series) > 1:
+        axes.ravel()[0].legend(fontsize=4)
+    fig.suptitle(f"Training curves: {run.name} ({len(series)} polic{'y' if len(series) == 1 else 'ies'})")
     fig.tight_layout()
     pdf.savefig(fig)
     plt.close(fig)
@@ -110,6 +118,21 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
                     + f"\nReferential: {metrics['referential']['targets']} targets "
                     f"× {metrics['referential']['observers']} simulated observers, forearm ray. The paper's numbers "
                     "come from motion capture we do not have: they are reference points, not results on this data.")
+
+        rows = []
+        for name in systems:
+            pol = metrics["systems"][name].get("about", {}).get("policies")
+            if pol:
+                facts = list(pol.values())
+                commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
+                rows.append([name, str(len(facts)), str(sum(f.get("iterations", 0) for f in facts)),
+                             f"{sum(f.get('samples', 0) for f in facts) / 1e6:.1f}",
+                             f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}", ", ".join(commits)])
+        if rows:
+            _table_page(pdf, "Trained policies (how each physics system was made)",
+                        ["system", "policies", "iterations", "samples (M)", "train min", "commit"], rows,
+                        "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
+                        "Wall-clock on the machine that trained them; see train.json beside each policy.")
 
         fig, ax = plt.subplots(figsize=(8.27, 5.5))
         ax.boxplot([grids[n]["r_pt"] for n in systems], tick_labels=systems, showfliers=True)

@@ -122,6 +122,7 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
             profiles["gt"] = nat.pop("gt_mean_profile")
             summaries[system.name] = {
                 "kind": system.kind,
+                "about": system.describe(),
                 "grid": {"mean_r_pt": float(r.mean()), "median_r_pt": float(np.median(r)),
                          "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
                          "median_angle_deg": float(np.median([a.angle_deg for a in acc])),

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -62,6 +63,10 @@ class System:
 
     name = "system"
     kind = "kinematic"
+
+    def describe(self) -> dict:
+        """JSON facts about where the system comes from (metrics.json, the report)."""
+        return {}
 
     def generate(self, targets: np.ndarray) -> list[Motion]:
         raise NotImplementedError
@@ -152,15 +157,24 @@ register_system("gt_nn", GTNearestNeighbour)
 register_system("ik", IKPointer)
 
 
-def _policy_system(run: str = "runs/amp_pfnn_8") -> System:
+SHIPPED_POLICIES = Path(__file__).resolve().parents[2] / "experiments" / "policies"
+"""The trained policies that come with the repository (``experiments/policies/<experiment>/``)."""
+
+
+def default_policy_run(name: str) -> Path:
+    """Where system ``name`` loads from: ``runs/<name>`` if trained here, else the shipped policies."""
+    local = Path("runs") / name
+    return local if any(local.glob("*/config.yaml")) else SHIPPED_POLICIES / name
+
+
+def _policy_system(name: str, run: str | None = None) -> System:
     from pointing_task.evaluation.policy import PolicySystem
 
-    return PolicySystem(run)
+    return PolicySystem(run or default_policy_run(name))
 
 
 for _name in ("amp_base", "amp_no_runtime", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8"):
-    register_system(_name, lambda run=None, _name=_name: _policy_system(run or f"runs/{_name}"))
-
+    register_system(_name, lambda run=None, _name=_name: _policy_system(_name, run))
 
 
 __all__ = ("Motion", "System", "GTNearestNeighbour", "IKPointer", "load_system",
