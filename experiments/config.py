@@ -3,6 +3,7 @@
 Top-level keys (all optional except ``name``):
 
     name: amp_base              # run folder name
+    model: amp                  # amp (this file's keys) or moglow (experiments/moglow_train.py)
     clusters: 1                 # 1: one policy on Pointing-All-v0; 3, 8, natural: one policy per cluster
     num_envs: 256
     iterations: 300             # PPO iterations per policy
@@ -89,6 +90,13 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> dic
             if not isinstance(node, dict):
                 raise ExperimentError(f"--set {key}: {p} is not a mapping")
         node[parts[-1]] = yaml.safe_load(value)
+    model = raw.pop("model", "amp")
+    if model == "moglow":  # the supervised baseline has its own keys (experiments/moglow_train.py)
+        from experiments.moglow_train import load_moglow_experiment
+
+        return load_moglow_experiment({**raw, "model": model}, str(path))
+    if model != "amp":
+        raise ExperimentError(f"{path}: model must be 'amp' or 'moglow', got {model!r}")
     exp = _merge(DEFAULTS, raw, "", set(DEFAULTS))
     exp["runner"] = _merge(DEFAULTS["runner"], raw.get("runner", {}), "runner.", RUNNER_KEYS)
     exp["algorithm"] = _merge(DEFAULTS["algorithm"], raw.get("algorithm", {}), "algorithm.", _ppo_keys())

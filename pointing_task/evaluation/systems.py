@@ -177,5 +177,14 @@ for _name in ("amp_base", "amp_no_runtime", "amp_pfnn_1", "amp_pfnn_3", "amp_pfn
     register_system(_name, lambda run=None, _name=_name: _policy_system(_name, run))
 
 
+def _moglow_system(run: str | None = None, temperature: float | None = None, seed: int = 0) -> System:
+    from pointing_task.evaluation.moglow import MoGlowSystem
+
+    return MoGlowSystem(run, temperature=temperature, seed=seed)
+
+
+register_system("moglow", _moglow_system)
+
+
 __all__ = ("Motion", "System", "GTNearestNeighbour", "IKPointer", "load_system",
                           "register_system", "list_systems")

@@ -1,0 +1,17 @@
+# MoGlow (paper §Baselines; Henter et al. 2020), CPU-sized: K 8 Glow steps, 2-layer LSTM couplings of
+# width 128, τ = 10 past poses, 0.5 s control look-ahead, data dropout 0.6; 20 fps, 6 s windows, 0.5 s step.
+name: moglow
+model: moglow
+steps: 4000
+batch_size: 32
+learning_rate: 1.0e-3
+warmup_steps: 500
+min_learning_rate: 1.0e-4
+validate_every: 200
+temperature: 1.0
+moglow:
+  flow_steps: 8
+  hidden: 128
+  history: 10
+  lookahead: 10
+  data_dropout: 0.6

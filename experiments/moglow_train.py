@@ -1,0 +1,209 @@
+"""``pointing train experiments/moglow.yaml``: the MoGlow baseline, trained by exact likelihood.
+
+Experiment keys (an unknown key at any level is an error naming it)::
+
+    name: moglow
+    model: moglow                 # selects this trainer
+    steps: 4000                   # Adam steps
+    batch_size: 32
+    seed: 0
+    learning_rate: 1.0e-3         # Noam: linear warm-up, then ∝ step^-0.5, floored at min_learning_rate
+    warmup_steps: 500
+    min_learning_rate: 1.0e-4
+    validate_every: 200           # validation NLL on the test clips' windows; the best step is kept
+    threads: 2                    # torch threads
+    temperature: 1.0              # sampling temperature of the evaluation system
+    moglow: {...}                 # motions.moglow.MoGlowConfig fields (flow_steps, hidden, history, ...)
+    windows: {...}                # motions.moglow_data.WindowSpec fields
+
+Run folder ``OUT/<name>/``: ``config.yaml``, TensorBoard events, ``checkpoint.pt`` (everything a
+resume needs: model, optimiser, step, RNG, best), ``moglow.pt`` (the best validation step: weights,
+config and data facts; what evaluation loads) and ``train.json`` (steps, time, NLLs, commit).
+Gradients are clipped by value (5) and then by norm (100), as in the reference code.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import torch
+import yaml
+
+from experiments.config import ExperimentError
+
+MOGLOW_DEFAULTS = {
+    "name": "moglow", "model": "moglow", "steps": 4000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
+    "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "threads": 2, "temperature": 1.0,
+    "moglow": {}, "windows": {}, "dataset": None,
+}
+CHECKPOINT, MODEL_FILE = "checkpoint.pt", "moglow.pt"
+
+
+def load_moglow_experiment(raw: dict, where: str) -> dict:
+    """The MoGlow experiment dict: defaults merged, every key and value checked."""
+    from motions.moglow import MoGlowConfig
+    from motions.moglow_data import WindowSpec
+
+    unknown = sorted(set(raw) - set(MOGLOW_DEFAULTS))
+    if unknown:
+        raise ExperimentError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(MOGLOW_DEFAULTS)}")
+    exp = {**copy.deepcopy(MOGLOW_DEFAULTS), **copy.deepcopy(raw)}
+    for key, cls in (("moglow", MoGlowConfig), ("windows", WindowSpec)):
+        if not isinstance(exp[key], dict):
+            raise ExperimentError(f"{where}: {key} must be a mapping")
+        fields = {f.name for f in dataclasses.fields(cls)}
+        bad = sorted(set(exp[key]) - fields)
+        if bad:
+            raise ExperimentError(f"{where}: unknown key {key}.{bad[0]!r}; allowed: {sorted(fields)}")
+        try:
+            cls(**exp[key])
+        except (TypeError, ValueError) as e:
+            raise ExperimentError(f"{where}: {e}") from None
+    for key in ("steps", "batch_size", "validate_every", "threads"):
+        if not isinstance(exp[key], int) or exp[key] < 1:
+            raise ExperimentError(f"{where}: {key} must be a positive integer, got {exp[key]!r}")
+    if not isinstance(exp["warmup_steps"], int) or exp["warmup_steps"] < 1:
+        raise ExperimentError(f"{where}: warmup_steps must be a positive integer, got {exp['warmup_steps']!r}")
+    for key in ("learning_rate", "min_learning_rate", "temperature"):
+        if not isinstance(exp[key], (int, float)) or not exp[key] > 0:
+            raise ExperimentError(f"{where}: {key} must be a positive number, got {exp[key]!r}")
+    if not isinstance(exp["name"], str) or not exp["name"]:
+        raise ExperimentError(f"{where}: 'name' (a string) is required")
+    return exp
+
+
+def noam_lr(step: int, lr: float, warmup: int, min_lr: float) -> float:
+    """lr·√warmup·min(step·warmup^−1.5, step^−0.5) (peak ``lr`` at ``warmup``), floored at ``min_lr`` after it."""
+    step = max(step, 1)
+    value = lr * math.sqrt(warmup) * min(step * warmup ** -1.5, step ** -0.5)
+    return max(value, min_lr) if step > warmup else value
+
+
+def _dataset(exp: dict):
+    from motions.dataset import DEFAULT_DATASET, load_dataset
+
+    return load_dataset(exp["dataset"] or DEFAULT_DATASET)
+
+
+def save_model_file(path: Path, model, exp: dict, meta: dict, step: int, val_nll: float) -> None:
+    from motions.clip import atomic_write_bytes
+
+    buf = io.BytesIO()
+    torch.save({"state_dict": model.state_dict(), "config": dataclasses.asdict(model.cfg), "meta": meta,
+                "temperature": exp["temperature"], "step": step, "val_nll_bits": val_nll}, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_model_file(path: str | Path):
+    """(model in eval mode, meta, temperature) of a ``moglow.pt``."""
+    from motions.moglow import MoGlow, MoGlowConfig
+
+    d = torch.load(path, weights_only=False, map_location="cpu")
+    model = MoGlow(MoGlowConfig(**d["config"]))
+    model.load_state_dict(d["state_dict"])
+    model.eval()
+    return model, d["meta"], float(d["temperature"])
+
+
+def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
+                 progress: bool = True) -> dict:
+    """Train (or continue) the MoGlow baseline; return its train.json facts."""
+    from torch.utils.tensorboard import SummaryWriter
+    from tqdm import tqdm
+
+    from experiments.train import _commit
+    from motions.clip import atomic_write_bytes
+    from motions.moglow import MoGlow, MoGlowConfig
+    from motions.moglow_data import WindowSpec, build_data, validation_windows
+
+    run = Path(resume) if resume is not None else Path(out) / exp["name"]
+    if resume is not None and not (run / CHECKPOINT).exists():
+        raise ExperimentError(f"{run}: no {CHECKPOINT} to resume from")
+    torch.set_num_threads(exp["threads"])
+    ds = _dataset(exp)
+    spec = WindowSpec(**exp["windows"])
+    data = build_data(ds.split("train"), spec)
+    val_poses, val_ctrl = validation_windows(data, ds.split("test"))
+    cfg = MoGlowConfig(**exp["moglow"])
+    if data.poses.shape[1] < cfg.history + cfg.lookahead + 1:
+        raise ExperimentError(f"windows of {data.poses.shape[1]} frames are too short for the history and look-ahead")
+    model = MoGlow(cfg, seed=exp["seed"])
+    opt = torch.optim.Adam(model.parameters(), lr=exp["learning_rate"], betas=(0.9, 0.999), eps=1e-8)
+    gen = torch.Generator().manual_seed(exp["seed"])
+    step, best, seconds = 0, {"val_nll_bits": float("inf"), "step": 0}, 0.0
+    if resume is not None:
+        ck = torch.load(run / CHECKPOINT, weights_only=False)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        gen.set_state(ck["generator"])
+        step, best, seconds = ck["step"], ck["best"], ck["seconds"]
+    run.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(run / "config.yaml", yaml.safe_dump({"experiment": exp, "moglow": dataclasses.asdict(cfg),
+                                                            "windows": dataclasses.asdict(spec)},
+                                                           sort_keys=False).encode())
+    poses, ctrl = torch.from_numpy(data.poses), torch.from_numpy(data.controls)
+    vp, vc = torch.from_numpy(val_poses), torch.from_numpy(val_ctrl)
+    writer = SummaryWriter(log_dir=str(run))
+
+    def validate() -> float:
+        model.eval()
+        with torch.no_grad():
+            v = float(model.nll_bits_per_frame(vp, vc))
+        model.train()
+        return v
+
+    def save_checkpoint() -> None:
+        buf = io.BytesIO()
+        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "generator": gen.get_state(),
+                    "step": step, "best": best, "seconds": seconds}, buf)
+        atomic_write_bytes(run / CHECKPOINT, buf.getvalue())
+
+    model.train()
+    start = time.perf_counter() - seconds
+    loss_sum, loss_n = 0.0, 0
+    with tqdm(total=exp["steps"], initial=step, desc="moglow", unit="step", file=sys.stderr,
+              disable=not progress) as bar:
+        while step < exp["steps"]:
+            step += 1
+            lr = noam_lr(step, exp["learning_rate"], exp["warmup_steps"], exp["min_learning_rate"])
+            for group in opt.param_groups:
+                group["lr"] = lr
+            idx = torch.randint(len(poses), (exp["batch_size"],), generator=gen)
+            loss = model.nll_bits_per_frame(poses[idx], ctrl[idx], generator=gen)
+            if not torch.isfinite(loss):
+                raise RuntimeError(f"MoGlow loss is {float(loss)} at step {step}; lower the learning rate")
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_value_(model.parameters(), 5.0)
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 100.0)
+            opt.step()
+            loss_sum, loss_n = loss_sum + float(loss.detach()), loss_n + 1
+            bar.update(1)
+            if step % exp["validate_every"] == 0 or step == exp["steps"]:
+                val = validate()
+                seconds = time.perf_counter() - start
+                writer.add_scalar("Loss/train_nll_bits", loss_sum / loss_n, step)
+                writer.add_scalar("Loss/val_nll_bits", val, step)
+                writer.add_scalar("Train/learning_rate", lr, step)
+                writer.flush()
+                bar.set_postfix(train=f"{loss_sum / loss_n:.2f}", val=f"{val:.2f}")
+                loss_sum, loss_n = 0.0, 0
+                if val < best["val_nll_bits"]:
+                    best = {"val_nll_bits": val, "step": step}
+                    save_model_file(run / MODEL_FILE, model, exp, data.meta(), step, val)
+                save_checkpoint()
+    writer.close()
+    params = sum(p.numel() for p in model.parameters())
+    facts = {"task": "moglow", "steps": step, "seconds": seconds, "best_step": best["step"],
+             "best_val_nll_bits": best["val_nll_bits"], "parameters": params,
+             "train_windows": int(len(poses)), "val_windows": int(len(vp)),
+             "samples": step * exp["batch_size"], "commit": _commit()}
+    atomic_write_bytes(run / "train.json", (json.dumps(facts, indent=1) + "\n").encode())
+    return facts
