@@ -236,11 +236,12 @@ def cmd_ship(args: argparse.Namespace) -> None:
         print(f"shipped {path}")
 
 
-MAIN_EXPERIMENTS = ("amp_no_runtime", "amp_base", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8")
+MAIN_EXPERIMENTS = ("amp_no_runtime", "amp_base", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8", "moglow")
 
 
 def cmd_main(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
+    from experiments.moglow_train import moglow_train_or_load
     from experiments.train import train_or_load
     from pointing_task.evaluation.report import build_report
     from pointing_task.evaluation.run import evaluate, print_progress
@@ -253,7 +254,10 @@ def cmd_main(args: argparse.Namespace) -> None:
         if not path.exists():
             raise CommandError(f"no experiment {name!r} ({path}); available: {', '.join(MAIN_EXPERIMENTS)}")
         exp = load_experiment(path)
-        folder, trained = train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
+        if exp.get("model") == "moglow":
+            folder, trained = moglow_train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
+        else:
+            folder, trained = train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
         print(f"{name}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
         runs[name] = folder
     systems = ["gt_nn", "ik", *args.experiments]
@@ -308,7 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("main", help="the main job: train-or-load every variant → evaluate → report PDF")
     p.add_argument("--experiments", nargs="+", default=list(MAIN_EXPERIMENTS),
-                   help="experiments/<name>.yaml variants (default: all five)")
+                   help="experiments/<name>.yaml systems (default: the five AMP variants and moglow)")
     p.add_argument("--train", action="store_true", help="train even where runs/ or shipped policies exist")
     p.add_argument("--out", default="runs", help="runs folder: <name>/ policies, eval/, report.pdf")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed")

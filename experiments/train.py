@@ -76,32 +76,38 @@ def save_policy(runner, path: Path) -> None:
 
 
 def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
-    """Copy the inference files (config.yaml, train.json, policy.pt, TensorBoard events) of every task of an experiment
-    run folder into ``dest`` (replaced atomically): what ``experiments/policies/`` holds."""
-    from motions.clip import replace_folder
-
+    """Copy the inference files (config.yaml, train.json, policy.pt, TensorBoard events) of every task of an
+    experiment run folder (or of a MoGlow run) into ``dest``, replaced atomically: what ``experiments/policies/`` holds."""
     run = Path(run)
+    if (run / "moglow.pt").exists():  # a MoGlow run: one model, no per-task folders
+        return _ship_files(run, Path(dest), {".": ("config.yaml", "train.json", "moglow.pt")})
     tasks = sorted(p.parent for p in run.glob("*/train.json"))
     if not tasks:
         raise ExperimentError(f"{run}: no finished policies (no */train.json)")
     missing = [t.name for t in tasks if not (t / POLICY_FILE).exists()]
     if missing:
         raise ExperimentError(f"{run}: no {POLICY_FILE} for {', '.join(missing)}")
+    return _ship_files(run, Path(dest), {t.name: ("config.yaml", "train.json", POLICY_FILE) for t in tasks})
 
-    dest = Path(dest)
+
+def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> list[Path]:
+    """Copy ``files`` ({subfolder: names}) and each subfolder's TensorBoard events to ``dest`` atomically."""
+    from motions.clip import replace_folder
+
+
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}."))
     try:
-        for t in tasks:
-            (tmp / t.name).mkdir()
-            for name in ("config.yaml", "train.json", POLICY_FILE):
-                shutil.copy2(t / name, tmp / t.name / name)
-            for events in t.glob("events.out.tfevents.*"):  # the training curves (small), for the report
-                shutil.copy2(events, tmp / t.name / events.name)
+        for sub, names in files.items():
+            (tmp / sub).mkdir(exist_ok=True)
+            for name in names:
+                shutil.copy2(run / sub / name, tmp / sub / name)
+            for events in (run / sub).glob("events.out.tfevents.*"):  # the training curves (small), for the report
+                shutil.copy2(events, tmp / sub / events.name)
         replace_folder(tmp, dest)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return [dest / t.name for t in tasks]
+    return [(dest / sub).resolve() if sub == "." else dest / sub for sub in files]
 
 
 def latest_checkpoint(run: Path) -> Path:
