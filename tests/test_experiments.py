@@ -29,17 +29,28 @@ def test_every_experiment_loads_and_builds(path):
     assert env.cfg.phase_input == exp["env"].get("phase_input", True)
 
 
+BAD_YAML = [  # (experiment text, what the error must name)
+    ("name: x\nnum_env: 4\n", "'num_env'"),
+    ("name: x\nalgorithm:\n  learning_rat: 0.1\n", "algorithm.'learning_rat'"),
+    ("name: x\nalgorithm:\n  amp_cfg:\n    grad_penalt: 1\n", "grad_penalt"),
+    ("name: x\nmodel: moglow\nmoglow:\n  flow_step: 4\n", "moglow.'flow_step'"),
+    ("name: x\nmodel: moglow\nstep: 4\n", "'step'"),
+    ("name: x\nmodel: moglow\nsteps: 0\n", "steps must be a positive integer"),
+    ("name: x\nmodel: moglw\n", "model must be"),
+]
+
+
+@pytest.mark.parametrize("text,names", BAD_YAML, ids=[n for _, n in BAD_YAML])
+def test_a_bad_yaml_key_fails_naming_it(tmp_path, text, names):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(ValueError, match=names.replace("(", r"\(")):
+        load_experiment(bad)
+
+
 def test_bad_keys_fail_naming_the_key(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("name: x\nnum_env: 4\n")
-    with pytest.raises(ExperimentError, match="'num_env'"):
-        load_experiment(bad)
-    bad.write_text("name: x\nalgorithm:\n  learning_rat: 0.1\n")
-    with pytest.raises(ExperimentError, match="algorithm.'learning_rat'"):
-        load_experiment(bad)
     bad.write_text("name: x\nalgorithm:\n  amp_cfg:\n    grad_penalt: 1\n")
-    with pytest.raises(ValueError, match="grad_penalt"):
-        load_experiment(bad)
     ok = tmp_path / "ok.yaml"
     ok.write_text("name: x\n")
     assert load_experiment(ok, ["iterations=7", "env.goal_gate=hold"])["env"]["goal_gate"] == "hold"
@@ -114,3 +125,20 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
     r = subprocess.run([sys.executable, "-m", "experiments.cli", "point", "2.0", "-0.5", "1.4", "--system", "ik",
                         "--out", str(tmp_path / "g.txt")], capture_output=True, text=True, timeout=600)
     assert r.returncode == 2 and "must end in .npz" in r.stderr
+
+
+def test_main_job_loads_the_shipped_policies_and_reports(tmp_path):
+    """`pointing main` on the shipped defaults: nothing to train, every system evaluated, a PDF."""
+    from pointing_task.evaluation.systems import SHIPPED_POLICIES
+
+    assert {"amp_pfnn_8", "moglow"} <= {p.name for p in SHIPPED_POLICIES.iterdir()}
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "main", "--experiments", "amp_pfnn_8", "moglow",
+                        "--out", str(tmp_path), "--grid-per-axis", "3", "--referential-targets", "4",
+                        "--observers", "2"], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "amp_pfnn_8: loaded" in r.stdout and "moglow: loaded" in r.stdout
+    metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())
+    assert list(metrics["systems"]) == ["gt_nn", "ik", "amp_pfnn_8", "moglow"]
+    about = metrics["systems"]["amp_pfnn_8"]["about"]
+    assert len(about["policies"]) == 8 and all(f["iterations"] == 650 for f in about["policies"].values())
+    assert (tmp_path / "report.pdf").stat().st_size > 10_000

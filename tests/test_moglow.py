@@ -150,21 +150,6 @@ def test_data_windows_follow_the_paper():
     assert vp.shape[1:] == (120, 18) and len(vp) == len(ds.split("test")) * 5
 
 
-def test_yaml_keys_are_strict(tmp_path):
-    from experiments.config import ExperimentError, load_experiment
-
-    bad = tmp_path / "m.yaml"
-    bad.write_text("name: m\nmodel: moglow\nmoglow:\n  flow_step: 4\n")
-    with pytest.raises(ExperimentError, match="moglow.'flow_step'"):
-        load_experiment(bad)
-    bad.write_text("name: m\nmodel: moglow\nstep: 4\n")
-    with pytest.raises(ExperimentError, match="'step'"):
-        load_experiment(bad)
-    bad.write_text("name: m\nmodel: moglw\n")
-    with pytest.raises(ExperimentError, match="model must be"):
-        load_experiment(bad)
-
-
 def test_training_cli_resume_and_system(tmp_path):
     from pointing_task.evaluation import load_system
 
