@@ -2,12 +2,12 @@
 # width 128, τ = 10 past poses, 0.5 s control look-ahead, data dropout 0.6; 20 fps, 6 s windows, 0.5 s step.
 name: moglow
 model: moglow
-steps: 4000
+steps: 1500
 batch_size: 32
 learning_rate: 1.0e-3
-warmup_steps: 500
+warmup_steps: 200
 min_learning_rate: 1.0e-4
-validate_every: 200
+validate_every: 100
 temperature: 1.0
 moglow:
   flow_steps: 8
@@ -15,3 +15,4 @@ moglow:
   history: 10
   lookahead: 10
   data_dropout: 0.6
+  pose_noise: 0.02

@@ -13,7 +13,7 @@ code (``../shared/reference/pfnn_moglow_rslrl.md`` §2); no code is copied.
   indicator does). Each past pose is zeroed with probability ``data_dropout`` during training
   (per frame, per sample; zero = the mean pose after standardisation), which forces the model to use
   the control instead of only continuing the history.
-* **Likelihood.** Prior N(0, I) per frame; the loss is the exact negative log-likelihood in bits per
+* **Likelihood.** Training poses get a little Gaussian noise (``pose_noise``; see its field). Prior N(0, I) per frame; the loss is the exact negative log-likelihood in bits per
   frame, −(log p(z) + log|det ∂z/∂x|) / (M ln 2). ActNorm is initialised from the first batch.
 * **Sampling.** Autoregressive: for each frame, z ~ N(0, temperature² I) is run back through the flow
   with the LSTM states carried from frame to frame (a training window also starts from a zero state).
@@ -50,6 +50,11 @@ class MoGlowConfig:
     """LSTM depth (the reference code fixes 2)."""
     data_dropout: float = 0.6
     """Probability of zeroing each history frame while training."""
+    pose_noise: float = 0.02
+    """Std of Gaussian noise added to the (standardised) training poses. Our synthetic idle is nearly
+    frozen (a quarter of the frames repeat the previous one to < 1e−4), and a flow can put unbounded
+    density on exact repeats; the noise (~0.1–0.8° per joint) keeps the likelihood finite, as
+    dequantisation does for images. 0 disables it."""
 
     def __post_init__(self):
         for name in ("pose_dim", "control_dim", "history", "flow_steps", "hidden", "lstm_layers"):
@@ -61,6 +66,8 @@ class MoGlowConfig:
             raise ValueError(f"MoGlowConfig.lookahead must be an integer ≥ 0, got {self.lookahead!r}")
         if not 0.0 <= self.data_dropout < 1.0:
             raise ValueError(f"MoGlowConfig.data_dropout must be in [0, 1), got {self.data_dropout!r}")
+        if not self.pose_noise >= 0.0:
+            raise ValueError(f"MoGlowConfig.pose_noise must be ≥ 0, got {self.pose_noise!r}")
 
     @property
     def cond_dim(self) -> int:
@@ -224,6 +231,8 @@ class MoGlow(nn.Module):
                            generator: torch.Generator | None = None) -> torch.Tensor:
         """The training loss on windows: mean over the batch of −log p / (M ln 2)."""
         p = self.cfg.data_dropout if dropout is None else dropout
+        if self.training and self.cfg.pose_noise > 0:
+            poses = poses + self.cfg.pose_noise * torch.randn(poses.shape, generator=generator)
         x, cond = self.condition(poses, controls, dropout=p if self.training else 0.0, generator=generator)
         return (-self.log_prob(x, cond) / (x.shape[1] * math.log(2.0))).mean()
 
