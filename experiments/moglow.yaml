@@ -8,6 +8,7 @@ learning_rate: 1.0e-3
 warmup_steps: 200
 min_learning_rate: 1.0e-4
 validate_every: 100
+patience: 4                 # the small data overfits within a few hundred steps (docs/moglow.md)
 temperature: 1.0
 moglow:
   flow_steps: 8

@@ -11,6 +11,7 @@ Experiment keys (an unknown key at any level is an error naming it)::
     warmup_steps: 500
     min_learning_rate: 1.0e-4
     validate_every: 200           # validation NLL on the test clips' windows; the best step is kept
+    patience: 0                   # stop after this many validations without a new best (0: never)
     threads: 2                    # torch threads
     temperature: 1.0              # sampling temperature of the evaluation system
     moglow: {...}                 # motions.moglow.MoGlowConfig fields (flow_steps, hidden, history, ...)
@@ -40,7 +41,8 @@ from experiments.config import ExperimentError
 
 MOGLOW_DEFAULTS = {
     "name": "moglow", "model": "moglow", "steps": 4000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
-    "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "threads": 2, "temperature": 1.0,
+    "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "patience": 0, "threads": 2,
+    "temperature": 1.0,
     "moglow": {}, "windows": {}, "dataset": None,
 }
 CHECKPOINT, MODEL_FILE = "checkpoint.pt", "moglow.pt"
@@ -69,6 +71,8 @@ def load_moglow_experiment(raw: dict, where: str) -> dict:
     for key in ("steps", "batch_size", "validate_every", "threads"):
         if not isinstance(exp[key], int) or exp[key] < 1:
             raise ExperimentError(f"{where}: {key} must be a positive integer, got {exp[key]!r}")
+    if not isinstance(exp["patience"], int) or exp["patience"] < 0:
+        raise ExperimentError(f"{where}: patience must be an integer ≥ 0, got {exp['patience']!r}")
     if not isinstance(exp["warmup_steps"], int) or exp["warmup_steps"] < 1:
         raise ExperimentError(f"{where}: warmup_steps must be a positive integer, got {exp['warmup_steps']!r}")
     for key in ("learning_rate", "min_learning_rate", "temperature"):
@@ -166,6 +170,7 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
         atomic_write_bytes(run / CHECKPOINT, buf.getvalue())
 
     model.train()
+    stopped = None
     start = time.perf_counter() - seconds
     loss_sum, loss_n = 0.0, 0
     with tqdm(total=exp["steps"], initial=step, desc="moglow", unit="step", file=sys.stderr,
@@ -199,9 +204,13 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
                     best = {"val_nll_bits": val, "step": step}
                     save_model_file(run / MODEL_FILE, model, exp, data.meta(), step, val)
                 save_checkpoint()
+                if exp["patience"] and step - best["step"] >= exp["patience"] * exp["validate_every"]:
+                    stopped = step
+                    break
     writer.close()
     params = sum(p.numel() for p in model.parameters())
-    facts = {"task": "moglow", "steps": step, "seconds": seconds, "best_step": best["step"],
+    facts = {"task": "moglow", "steps": step, "stopped_early": stopped is not None, "seconds": seconds,
+             "best_step": best["step"],
              "best_val_nll_bits": best["val_nll_bits"], "parameters": params,
              "train_windows": int(len(poses)), "val_windows": int(len(vp)),
              "samples": step * exp["batch_size"], "commit": _commit()}

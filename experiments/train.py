@@ -76,7 +76,7 @@ def save_policy(runner, path: Path) -> None:
 
 
 def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
-    """Copy the inference files (config.yaml, train.json, policy.pt, TensorBoard events) of every task of an
+    """Copy the inference files (config.yaml, train.json, policy.pt, training curves) of every task of an
     experiment run folder (or of a MoGlow run) into ``dest``, replaced atomically: what ``experiments/policies/`` holds."""
     run = Path(run)
     if (run / "moglow.pt").exists():  # a MoGlow run: one model, no per-task folders
@@ -91,7 +91,8 @@ def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
 
 
 def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> list[Path]:
-    """Copy ``files`` ({subfolder: names}) and each subfolder's TensorBoard events to ``dest`` atomically."""
+    """Copy ``files`` ({subfolder: names}) and each subfolder's training curves (``curves.csv``, every
+    5th step of its TensorBoard scalars) to ``dest`` atomically."""
     from motions.clip import replace_folder
 
 
@@ -102,8 +103,10 @@ def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> lis
             (tmp / sub).mkdir(exist_ok=True)
             for name in names:
                 shutil.copy2(run / sub / name, tmp / sub / name)
-            for events in (run / sub).glob("events.out.tfevents.*"):  # the training curves (small), for the report
-                shutil.copy2(events, tmp / sub / events.name)
+            if any((run / sub).glob("events.out.tfevents.*")):  # the training curves, compact, for the report
+                from pointing_task.evaluation.report import CURVES, read_curves
+
+                read_curves(run / sub, every=5).to_csv(tmp / sub / CURVES, float_format="%.5g")
         replace_folder(tmp, dest)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

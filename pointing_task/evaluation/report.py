@@ -59,25 +59,44 @@ def _load(folder: Path) -> tuple[dict, dict]:
     return metrics, grids
 
 
-def _training_curves(pdf, run: Path) -> None:
-    """One page of TensorBoard scalars; every policy of the run (one per cluster) is a line."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+CURVES = "curves.csv"
+"""Training curves of a shipped policy: TensorBoard scalars as a table (step, one column per tag)."""
 
-    folders = sorted({e.parent for e in run.rglob("events.out.tfevents.*")})
-    if not folders:
-        raise ReportError(f"{run} has no TensorBoard event files")
-    series = []
-    for folder in folders:
-        acc = EventAccumulator(str(folder))
+
+def read_curves(folder: Path, every: int = 1) -> pd.DataFrame:
+    """The scalars of a training folder (its TensorBoard events, or a shipped ``curves.csv``) as a
+    table indexed by step; ``every`` keeps every n-th step (and the last)."""
+    folder = Path(folder)
+    if (folder / CURVES).exists() and not any(folder.glob("events.out.tfevents.*")):
+        table = pd.read_csv(folder / CURVES, index_col="step")
+    else:
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+        acc = EventAccumulator(str(folder), size_guidance={"scalars": 0})
         acc.Reload()
-        series.append((folder.name, acc))
-    tags = [t for t in series[0][1].Tags()["scalars"] if not t.startswith("Perf/")][:12]
+        table = pd.DataFrame({tag: pd.Series({e.step: e.value for e in acc.Scalars(tag)})
+                              for tag in acc.Tags()["scalars"]
+                              if not tag.startswith("Perf/") and not tag.endswith("/time")})
+        table.index.name = "step"
+    if every > 1 and len(table):
+        keep = (np.arange(len(table)) % every == 0) | (np.arange(len(table)) == len(table) - 1)
+        table = table[keep]
+    return table
+
+
+def _training_curves(pdf, run: Path) -> None:
+    """One page of training scalars; every policy of the run (one per cluster) is a line."""
+    folders = sorted({e.parent for e in run.rglob("events.out.tfevents.*")} | {c.parent for c in run.rglob(CURVES)})
+    if not folders:
+        raise ReportError(f"{run} has no training curves (TensorBoard events or {CURVES})")
+    series = [(folder.name, read_curves(folder)) for folder in folders]
+    tags = list(series[0][1].columns)[:12]
     fig, axes = plt.subplots(4, 3, figsize=A4)
     for ax, tag in zip(axes.ravel(), tags):
-        for name, acc in series:
-            if tag in acc.Tags()["scalars"]:
-                ev = acc.Scalars(tag)
-                ax.plot([e.step for e in ev], [e.value for e in ev], lw=0.8, label=name)
+        for name, table in series:
+            if tag in table:
+                col = table[tag].dropna()
+                ax.plot(col.index, col.values, lw=0.8, label=name)
         ax.set_title(tag, fontsize=7)
         ax.tick_params(labelsize=6)
     for ax in axes.ravel()[len(tags):]:
