@@ -32,11 +32,12 @@ def _commit() -> str:
         return "unknown"
 
 
-def use_update_threads(runner, threads: int, record: dict | None = None) -> None:
+def use_update_threads(runner, threads: int, record: dict | None = None, on_update=None) -> None:
     """Run the algorithm's update on ``threads`` torch threads and everything else on one.
 
     The update is compute-bound and gains from two cores; rollout inference on two threads collapses
-    10–50× when the other core is busy. ``record``, if given, receives each update's loss dict.
+    10–50× when the other core is busy. ``record``, if given, receives each update's loss dict;
+    ``on_update()`` is called after each update (once per iteration: the progress bar).
     """
     update = runner.alg.update
 
@@ -46,6 +47,8 @@ def use_update_threads(runner, threads: int, record: dict | None = None) -> None
             losses = update()
             if record is not None:
                 record.update(losses)
+            if on_update is not None:
+                on_update()
             return losses
         finally:
             torch.set_num_threads(1)
@@ -120,7 +123,7 @@ def latest_checkpoint(run: Path) -> Path:
     return ckpts[-1]
 
 
-def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, chunk: int = 10) -> dict:
+def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict:
     """Train (or continue) one policy; return its train.json facts."""
     from rsl_rl.runners import OnPolicyRunner
     from tqdm import tqdm
@@ -136,15 +139,12 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, chunk: 
     runner = OnPolicyRunner(env, copy.deepcopy(cfg), log_dir=str(run), device="cpu")
     if resume:
         runner.load(str(latest_checkpoint(run)))
-    use_update_threads(runner, exp["update_threads"])
-    start, done = time.perf_counter(), 0
     total = exp["iterations"]
+    start = time.perf_counter()
+    # one learn() call: rsl-rl opens a new TensorBoard events file at every call
     with tqdm(total=total, desc=task_id, unit="it", file=sys.stderr) as bar:
-        while done < total:
-            n = min(chunk, total - done)
-            learn_more(runner, n, continuing=bool(done or resume), random_start=(done == 0 and not resume))
-            done += n
-            bar.update(n)
+        use_update_threads(runner, exp["update_threads"], on_update=lambda: bar.update(1))
+        learn_more(runner, total, continuing=resume, random_start=not resume)
     seconds = time.perf_counter() - start
     runner.export_policy_to_onnx(str(run), "policy.onnx")
     save_policy(runner, run / POLICY_FILE)

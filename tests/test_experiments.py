@@ -69,6 +69,7 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
     run = tmp_path / "smoke" / "Pointing-All-v0"
     facts = json.loads((run / "train.json").read_text())
     assert facts["iterations"] == 3 and (run / "policy.onnx").is_file() and (run / "config.yaml").is_file()
+    assert len(list(run.glob("events.out.tfevents.*"))) == 1  # one learn() call, one events file
     ckpt = torch.load(run / "model_2.pt", weights_only=False)
     assert "discriminator_state_dict" in ckpt and ckpt["iter"] == 2
     for name, value in ckpt["actor_state_dict"].items():
@@ -107,7 +108,11 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     files = sorted(p.name for p in (shipped / "Pointing-All-v0").iterdir())
-    assert any(f.startswith("events.out.tfevents.") for f in files)  # training curves for the report
+    assert "curves.csv" in files and not any(f.startswith("events.out") for f in files)  # compact curves
+    import pandas as pd
+
+    curves = pd.read_csv(shipped / "Pointing-All-v0" / "curves.csv", index_col="step")
+    assert list(curves.index) == [0, 5] and "Loss/amp_disc" in curves  # every 5th iteration and the last
     assert {"config.yaml", "train.json", "policy.pt"} <= set(files) and not any(f.startswith("model_") for f in files)
     slim = torch.load(shipped / "Pointing-All-v0" / "policy.pt", weights_only=False)
     assert set(slim) == {"actor_state_dict", "iter", "infos"} and slim["iter"] == 5
