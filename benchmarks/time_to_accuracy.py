@@ -3,7 +3,8 @@ wall-clock (the evaluation module's metric on the cluster's grid points).
 
 Every ``--eval-every`` minutes of training the deterministic policy is rolled out on the 1000-point
 grid's points whose nearest training target lies in the cluster (paper's dispatch), and the mean raw
-r_pt, its angle and the held fraction are recorded, with the mean style reward of the last
+r_pt, its angle, the held fraction and the retracted fraction (the hand back within 10 cm of its
+start at the end, as in every clip) are recorded, with the mean style reward of the last
 iterations and the discriminator's accuracies. Evaluation time is not counted as training time.
 
     python benchmarks/time_to_accuracy.py experiments/amp_pfnn_8.yaml --task Pointing-K8-Cluster3-v0 \\
@@ -63,9 +64,11 @@ def main(argv=None) -> int:
     def evaluate():
         motions = rollout_motions(runner.get_inference_policy(), eval_env, points)
         acc = [m.accuracy(t) for m, t in zip(motions, points)]
+        # the gesture's structure: is the hand back near its start (< 10 cm) at the end, as in the clips?
+        back = [np.linalg.norm(m.pointing_arm()[1][-1] - m.pointing_arm()[1][0]) < 0.10 for m in motions]
         return {"mean_r_pt": float(np.mean([a.r_pt for a in acc])), "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
                 "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
-                "held_fraction": float(np.mean([a.held for a in acc]))}
+                "held_fraction": float(np.mean([a.held for a in acc])), "retracted_fraction": float(np.mean(back))}
 
     curve, trained, samples, iterations = [], 0.0, 0, 0
     per_iteration = exp["num_envs"] * exp["runner"]["num_steps_per_env"]
@@ -89,10 +92,11 @@ def main(argv=None) -> int:
     runner.save(str(Path(args.run) / "model_final.pt"))
     result = {"experiment": exp["name"], "task": args.task, "grid_points": int(len(points)),
               "samples_per_s": samples / (trained * 60), "curve": curve}
-    print(f"\n{'min':>6s} {'samples':>9s} {'r_pt':>6s} {'angle°':>7s} {'median°':>8s} {'held':>5s} {'style':>6s}")
+    print(f"\n{'min':>6s} {'samples':>9s} {'r_pt':>6s} {'angle°':>7s} {'median°':>8s} {'held':>5s} {'back':>5s} {'style':>6s}")
     for p in curve:
         print(f"{p['minutes']:6.1f} {p['samples'] / 1e6:8.2f}M {p['mean_r_pt']:6.3f} {p['mean_angle_deg']:7.1f} "
-              f"{p['median_angle_deg']:8.1f} {p['held_fraction']:5.2f} {p.get('style_reward') or 0:6.2f}")
+              f"{p['median_angle_deg']:8.1f} {p['held_fraction']:5.2f} {p['retracted_fraction']:5.2f} "
+              f"{p.get('style_reward') or 0:6.2f}")
     if args.out:
         from motions.clip import atomic_write_bytes
 

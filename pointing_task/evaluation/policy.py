@@ -66,6 +66,18 @@ def policy_checkpoint(run: str | Path) -> Path:
     raise FileNotFoundError(f"{run}: no model_*.pt or policy.pt checkpoint")
 
 
+# the task and the machine decide these; everything else is replayed as the policy was trained
+_NOT_REPLAYED = ("dataset", "num_clusters", "cluster", "nthread", "seed", "device")
+
+
+def trained_env_overrides(config: dict) -> dict:
+    """The env settings a policy was trained with (its config.yaml), so that later changes of the
+    defaults do not change its observations: the experiment's overrides, plus every recorded
+    ``env_cfg`` field except the task's and the machine's."""
+    recorded = {k: v for k, v in config.get("env_cfg", {}).items() if k not in _NOT_REPLAYED}
+    return {**recorded, **config["experiment"]["env"]}
+
+
 def load_policy(run: str | Path, num_envs: int):
     """(policy, env) of a task folder of a ``pointing train`` run (or of the shipped policies)."""
     from rsl_rl.runners import OnPolicyRunner
@@ -74,7 +86,7 @@ def load_policy(run: str | Path, num_envs: int):
 
     run = Path(run)
     config = yaml.safe_load((run / "config.yaml").read_text())
-    env = make_vec_env(config["task"], num_envs, **config["experiment"]["env"])
+    env = make_vec_env(config["task"], num_envs, **trained_env_overrides(config))
     runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
     runner.load(str(policy_checkpoint(run)), load_cfg={"actor": True, "discriminator": False})
     return runner.get_inference_policy(), env
@@ -124,7 +136,7 @@ class PolicySystem(System):
                 self._policies[task], env = load_policy(self.tasks[task], len(idx))
             else:
                 config = yaml.safe_load((self.tasks[task] / "config.yaml").read_text())
-                env = make_vec_env(task, len(idx), **config["experiment"]["env"])
+                env = make_vec_env(task, len(idx), **trained_env_overrides(config))
             policy = self._policies[task]
             for i, motion in zip(idx, rollout_motions(policy, env, targets[idx])):
                 out[i] = motion

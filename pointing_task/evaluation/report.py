@@ -146,12 +146,14 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
                 commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
                 rows.append([name, str(len(facts)), str(sum(f.get("iterations", 0) for f in facts)),
                              f"{sum(f.get('samples', 0) for f in facts) / 1e6:.1f}",
-                             f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}", ", ".join(commits)])
+                             f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}",
+                             commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
         if rows:
             _table_page(pdf, "Trained policies (how each physics system was made)",
                         ["system", "policies", "iterations", "samples (M)", "train min", "commit"], rows,
                         "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
-                        "Wall-clock on the machine that trained them; see train.json beside each policy.")
+                        "Wall-clock on the machine that trained them; commit: the first of the commits recorded (+ how many "
+                        "more); see train.json beside each policy.")
 
         fig, ax = plt.subplots(figsize=(8.27, 5.5))
         ax.boxplot([grids[n]["r_pt"] for n in systems], tick_labels=systems, showfliers=True)

@@ -1,0 +1,109 @@
+experiment:
+  name: amp_no_runtime
+  clusters: 1
+  num_envs: 256
+  iterations: 650
+  seed: 0
+  env:
+    phase_input: false
+  runner:
+    num_steps_per_env: 16
+    save_interval: 50
+  algorithm:
+    class_name: rsl_amp:AMPPPO
+    num_learning_epochs: 4
+    num_mini_batches: 4
+    clip_param: 0.2
+    gamma: 0.99
+    lam: 0.95
+    value_loss_coef: 1.0
+    entropy_coef: 0.0
+    learning_rate: 0.0003
+    max_grad_norm: 1.0
+    schedule: adaptive
+    desired_kl: 0.01
+    amp_cfg:
+      task_reward_weight: 0.7
+      style_reward_weight: 0.3
+      discriminator: mlp
+  actor:
+    class_name: MLPModel
+    hidden_dims:
+    - 256
+    - 128
+    activation: elu
+    obs_normalization: true
+    distribution_cfg:
+      class_name: GaussianDistribution
+      init_std: 0.3
+  critic:
+    class_name: MLPModel
+    hidden_dims:
+    - 256
+    - 128
+    activation: elu
+    obs_normalization: true
+  update_threads: 2
+task: Pointing-All-v0
+train_cfg:
+  num_steps_per_env: 16
+  save_interval: 50
+  obs_groups:
+    actor:
+    - policy
+    critic:
+    - critic
+  algorithm:
+    class_name: rsl_amp:AMPPPO
+    num_learning_epochs: 4
+    num_mini_batches: 4
+    clip_param: 0.2
+    gamma: 0.99
+    lam: 0.95
+    value_loss_coef: 1.0
+    entropy_coef: 0.0
+    learning_rate: 0.0003
+    max_grad_norm: 1.0
+    schedule: adaptive
+    desired_kl: 0.01
+    amp_cfg:
+      task_reward_weight: 0.7
+      style_reward_weight: 0.3
+      discriminator: mlp
+  actor:
+    class_name: MLPModel
+    hidden_dims:
+    - 256
+    - 128
+    activation: elu
+    obs_normalization: true
+    distribution_cfg:
+      class_name: GaussianDistribution
+      init_std: 0.3
+  critic:
+    class_name: MLPModel
+    hidden_dims:
+    - 256
+    - 128
+    activation: elu
+    obs_normalization: true
+  run_name: amp_no_runtime
+env_cfg:
+  embodiment: upper_body
+  dataset: /work/main/motions/synthetic
+  num_clusters: natural
+  cluster: null
+  control_hz: 30.0
+  target_box_m: 0.2
+  phase_input: false
+  hand_input: true
+  aim_input: true
+  goal_gate: none
+  episode_margin_s: 0.5
+  random_start_fraction: 0.25
+  fall_height_m: 0.6
+  max_joint_speed: 100.0
+  action_clip: 1.0
+  nthread: 0
+  seed: 0
+  device: cpu
