@@ -21,6 +21,12 @@ def test_every_experiment_loads_and_builds(path):
     from pointing_task import make_vec_env
 
     exp = load_experiment(path)
+    if exp.get("model") == "moglow":  # the supervised baseline: its model builds from the YAML
+        from motions.moglow import MoGlow, MoGlowConfig
+
+        model = MoGlow(MoGlowConfig(**exp["moglow"]))
+        assert len(model.steps) == exp["moglow"].get("flow_steps", 8) and exp["patience"] >= 0
+        return
     tasks = task_ids(exp)
     assert len(tasks) == {"1": 1, "3": 3, "8": 8}.get(str(exp["clusters"]), len(tasks))
     env = make_vec_env(tasks[0], 4, **exp["env"], nthread=1)
