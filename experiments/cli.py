@@ -241,7 +241,6 @@ MAIN_EXPERIMENTS = ("amp_no_runtime", "amp_base", "amp_pfnn_1", "amp_pfnn_3", "a
 
 def cmd_main(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
-    from experiments.moglow_train import moglow_train_or_load
     from experiments.train import train_or_load
     from pointing_task.evaluation.report import build_report
     from pointing_task.evaluation.run import evaluate, print_progress
@@ -254,10 +253,7 @@ def cmd_main(args: argparse.Namespace) -> None:
         if not path.exists():
             raise CommandError(f"no experiment {name!r} ({path}); available: {', '.join(MAIN_EXPERIMENTS)}")
         exp = load_experiment(path)
-        if exp.get("model") == "moglow":
-            folder, trained = moglow_train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
-        else:
-            folder, trained = train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
+        folder, trained = train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
         print(f"{name}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
         runs[name] = folder
     systems = ["gt_nn", "ik", *args.experiments]
@@ -289,6 +285,13 @@ def cmd_train(args: argparse.Namespace) -> None:
     print(f"runs under {Path(args.out) / exp['name']}")
 
 
+def _add_evaluation_size_args(p: argparse.ArgumentParser) -> None:
+    """The evaluation's size options, shared by ``eval`` and ``main``."""
+    p.add_argument("--grid-per-axis", type=int, default=10, help="grid points per axis (10 → 1000 points)")
+    p.add_argument("--referential-targets", type=int, default=100)
+    p.add_argument("--observers", type=int, default=20, help="simulated observers per condition")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from motions.dataset import DEFAULT_DATASET
 
@@ -316,9 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--train", action="store_true", help="train even where runs/ or shipped policies exist")
     p.add_argument("--out", default="runs", help="runs folder: <name>/ policies, eval/, report.pdf")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed")
-    p.add_argument("--grid-per-axis", type=int, default=10, help="grid points per axis (10 → 1000 points)")
-    p.add_argument("--referential-targets", type=int, default=100)
-    p.add_argument("--observers", type=int, default=20, help="simulated observers per condition")
+    _add_evaluation_size_args(p)
     p.set_defaults(func=cmd_main)
 
     p = sub.add_parser("point", help="a gesture for one target: keypoints/qpos (.npz), optionally a video")
@@ -338,9 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--systems", nargs="+", required=True, help="system names (e.g. gt_nn ik)")
     p.add_argument("--out", required=True, help="output folder (metrics.json and CSVs)")
     p.add_argument("--dataset", default=str(DEFAULT_DATASET), help="dataset folder (default: the shipped one)")
-    p.add_argument("--grid-per-axis", type=int, default=10, help="grid points per axis (10 → 1000 points)")
-    p.add_argument("--referential-targets", type=int, default=100)
-    p.add_argument("--observers", type=int, default=20, help="simulated observers per condition")
+    _add_evaluation_size_args(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--policy-run", action="append", default=[], metavar="SYSTEM=RUN",
                    help="run folder of a trained system (default runs/<system>), e.g. amp_base=runs/amp_base")

@@ -217,13 +217,3 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
     atomic_write_bytes(run / "train.json", (json.dumps(facts, indent=1) + "\n").encode())
     return facts
 
-
-def moglow_train_or_load(exp: dict, out: str | Path, shipped: str | Path | None, train: bool = False):
-    """(folder, trained now): ``out/<name>`` if finished there, else the shipped folder, else train."""
-    local = Path(out) / exp["name"]
-    if not train:
-        for folder in (local, Path(shipped) if shipped else None):
-            if folder is not None and (folder / MODEL_FILE).exists() and (folder / "train.json").exists():
-                return folder, False
-    train_moglow(exp, out)
-    return local, True

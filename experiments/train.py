@@ -117,7 +117,9 @@ def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> lis
 
 
 def latest_checkpoint(run: Path) -> Path:
-    ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    from pointing_task.evaluation.policy import model_checkpoints
+
+    ckpts = model_checkpoints(run)
     if not ckpts:
         raise ExperimentError(f"{run}: no model_*.pt checkpoint to resume from")
     return ckpts[-1]
@@ -167,18 +169,27 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
 
 
 def finished(folder: Path, exp: dict) -> bool:
-    """Whether ``folder`` holds a finished policy for every task of the experiment."""
+    """Whether ``folder`` holds the experiment finished: a policy for every task, or a MoGlow model."""
+    if exp.get("model") == "moglow":
+        from experiments.moglow_train import MODEL_FILE
+
+        return (folder / MODEL_FILE).exists() and (folder / "train.json").exists()
     return all((folder / t / "train.json").exists() and (folder / t / "config.yaml").exists() for t in task_ids(exp))
 
 
 def train_or_load(exp: dict, out: str | Path, shipped: str | Path | None, train: bool = False) -> tuple[Path, bool]:
-    """The folder of the experiment's policies and whether they were trained now: ``out/<name>`` if
-    finished there, else the shipped folder if finished, else train into ``out/<name>`` (always when
-    ``train``)."""
+    """The folder of the experiment's policies (or MoGlow model) and whether they were trained now:
+    ``out/<name>`` if finished there, else the shipped folder if finished, else train into
+    ``out/<name>`` (always when ``train``)."""
     local = Path(out) / exp["name"]
     if not train:
         for folder in (local, Path(shipped) if shipped else None):
             if folder is not None and finished(folder, exp):
                 return folder, False
-    train_experiment(exp, out)
+    if exp.get("model") == "moglow":
+        from experiments.moglow_train import train_moglow
+
+        train_moglow(exp, out)
+    else:
+        train_experiment(exp, out)
     return local, True

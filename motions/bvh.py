@@ -29,7 +29,7 @@ import yaml
 
 from motions.clip import Clip
 from motions.humanoid import build_model, keypoint_names
-from motions.kinematics import full_body_kinematics, full_body_qpos_names
+from motions.kinematics import farthest_travelling_hand, full_body_kinematics, full_body_qpos_names
 
 MAP_DIR = Path(__file__).resolve().parent / "bvh_maps"
 REQUIRED_ROLES = ("pelvis", "chest", "head", "right_shoulder", "right_elbow", "right_wrist",
@@ -286,9 +286,7 @@ def retarget_bvh(
     target_ours = convert(np.asarray(target, dtype=np.float64))
 
     if hand is None:
-        travel = {s: np.linalg.norm(points[f"{s}_wrist"] - points[f"{s}_wrist"][0], axis=1).max()
-                  for s in ("right", "left")}
-        hand = max(travel, key=travel.get)
+        hand = farthest_travelling_hand({s: points[f"{s}_wrist"] for s in ("right", "left")})
     if hand not in ("right", "left"):
         raise BVHError(f"hand must be 'right' or 'left', got {hand!r}")
 

@@ -23,6 +23,13 @@ def point_speed(points: np.ndarray, fps: float) -> np.ndarray:
     return np.linalg.norm(np.gradient(np.asarray(points, dtype=np.float64), 1.0 / fps, axis=0), axis=-1)
 
 
+def farthest_travelling_hand(wrists: dict[str, np.ndarray]) -> str:
+    """The pointing hand of a motion without a label: of {"right": (T, 3), "left": (T, 3)} wrist
+    trajectories, the one that gets farthest from its first position."""
+    travel = {side: float(np.linalg.norm(w - w[0], axis=1).max()) for side, w in wrists.items()}
+    return max(travel, key=travel.get)
+
+
 def embodiment_qpos(qpos_full: np.ndarray, embodiment: str) -> np.ndarray:
     """Select an embodiment's qpos from full-body qpos, (..., 37) → (..., nq of the embodiment).
 

@@ -24,6 +24,7 @@ import dataclasses
 import numpy as np
 
 from motions.clip import Clip
+from motions.features import quat_to_matrix
 from motions.humanoid import build_model, hinge_names
 from motions.kinematics import full_body_qpos_names
 
@@ -68,10 +69,7 @@ def resample(values: np.ndarray, fps_in: float, fps_out: float) -> np.ndarray:
 def to_character_frame(root_qpos: np.ndarray, points: np.ndarray) -> np.ndarray:
     """World points (..., 3) → the pelvis frame of a full-body qpos (root position, quaternion w x y z)."""
     q = np.asarray(root_qpos, dtype=np.float64)
-    w, x, y, z = q[3:7] / np.linalg.norm(q[3:7])
-    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    rot = quat_to_matrix(q[3:7] / np.linalg.norm(q[3:7]))
     return (np.asarray(points, dtype=np.float64) - q[:3]) @ rot
 
 

@@ -50,7 +50,7 @@ class MoGlowSystem(System):
         return {"run": str(self.run), "temperature": self.temperature, "policies": {"moglow": train} if train else {}}
 
     def generate(self, targets: np.ndarray) -> list[Motion]:
-        from motions.kinematics import full_body_kinematics
+        from motions.kinematics import farthest_travelling_hand, full_body_kinematics
         from motions.moglow_data import (Standardizer, poses_to_qpos, synthesis_controls,
                                          to_character_frame)
 
@@ -74,8 +74,6 @@ class MoGlowSystem(System):
         out = []
         for q in qpos:
             kp = fk.keypoints(q)
-            travel = {h: float(np.max(np.linalg.norm(kp[:, fk.keypoint_names.index(f"{h}_wrist")]
-                                                     - kp[0, fk.keypoint_names.index(f"{h}_wrist")], axis=1)))
-                      for h in ("right", "left")}
-            out.append(Motion(kp, tuple(fk.keypoint_names), fps, max(travel, key=travel.get), q))
+            wrists = {h: kp[:, fk.keypoint_names.index(f"{h}_wrist")] for h in ("right", "left")}
+            out.append(Motion(kp, tuple(fk.keypoint_names), fps, farthest_travelling_hand(wrists), q))
         return out

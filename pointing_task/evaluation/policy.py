@@ -54,11 +54,16 @@ def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None) -
                    _full_body_qpos(env, qpos[:limit[i] + 1, i])) for i in range(env.num_envs)]
 
 
+def model_checkpoints(run: str | Path) -> list[Path]:
+    """The ``model_<it>.pt`` checkpoints of a training folder, oldest iteration first."""
+    return sorted(Path(run).glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+
+
 def policy_checkpoint(run: str | Path) -> Path:
     """The checkpoint of a task run folder that evaluation loads: the newest ``model_<it>.pt`` of a
     training run, or ``policy.pt`` (actor only) of a shipped one."""
     run = Path(run)
-    ckpts = sorted(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    ckpts = model_checkpoints(run)
     if ckpts:
         return ckpts[-1]
     if (run / "policy.pt").exists():
@@ -78,18 +83,28 @@ def trained_env_overrides(config: dict) -> dict:
     return {**recorded, **config["experiment"]["env"]}
 
 
-def load_policy(run: str | Path, num_envs: int):
-    """(policy, env) of a task folder of a ``pointing train`` run (or of the shipped policies)."""
-    from rsl_rl.runners import OnPolicyRunner
-
+def task_env(run: str | Path, num_envs: int):
+    """A fresh env of a trained task folder, with the settings its policy was trained with."""
     from pointing_task.registry import make_vec_env
 
-    run = Path(run)
-    config = yaml.safe_load((run / "config.yaml").read_text())
-    env = make_vec_env(config["task"], num_envs, **trained_env_overrides(config))
+    config = yaml.safe_load((Path(run) / "config.yaml").read_text())
+    return make_vec_env(config["task"], num_envs, **trained_env_overrides(config))
+
+
+def load_actor(run: str | Path, env):
+    """The deterministic policy of a trained task folder, built for ``env`` (a :func:`task_env`)."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    config = yaml.safe_load((Path(run) / "config.yaml").read_text())
     runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
     runner.load(str(policy_checkpoint(run)), load_cfg={"actor": True, "discriminator": False})
-    return runner.get_inference_policy(), env
+    return runner.get_inference_policy()
+
+
+def load_policy(run: str | Path, num_envs: int):
+    """(policy, env) of a task folder of a ``pointing train`` run (or of the shipped policies)."""
+    env = task_env(run, num_envs)
+    return load_actor(run, env), env
 
 
 class PolicySystem(System):
@@ -119,7 +134,7 @@ class PolicySystem(System):
 
     def generate(self, targets: np.ndarray) -> list[Motion]:
         from pointing_task.clusters import nearest_cluster
-        from pointing_task.registry import cluster_task_id, make_vec_env
+        from pointing_task.registry import cluster_task_id
 
         targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
         if str(self.num_clusters) == "1":
@@ -132,12 +147,9 @@ class PolicySystem(System):
             if task not in self.tasks:
                 raise FileNotFoundError(f"{self.run}: no policy for {task}")
             idx = np.flatnonzero(labels == k)
-            if task not in self._policies:  # one load per policy; the env is sized to the targets
-                self._policies[task], env = load_policy(self.tasks[task], len(idx))
-            else:
-                config = yaml.safe_load((self.tasks[task] / "config.yaml").read_text())
-                env = make_vec_env(task, len(idx), **trained_env_overrides(config))
-            policy = self._policies[task]
-            for i, motion in zip(idx, rollout_motions(policy, env, targets[idx])):
+            env = task_env(self.tasks[task], len(idx))  # sized to the targets
+            if task not in self._policies:  # one load per policy
+                self._policies[task] = load_actor(self.tasks[task], env)
+            for i, motion in zip(idx, rollout_motions(self._policies[task], env, targets[idx])):
                 out[i] = motion
         return out
