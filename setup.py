@@ -10,7 +10,9 @@ setup(
     long_description_content_type="text/markdown",
     python_requires=">=3.10",
     packages=find_packages(include=["pointing_task*", "rsl_amp*", "motions*", "experiments*"]),
-    package_data={"motions": ["synthetic/*.npz", "synthetic/*.json", "bvh_maps/*.yaml"],
+    package_data={"pointing_task": ["study/static/*.*", "study/static/vendor/*.json", "study/static/vendor/*/*",
+                                    "study/static/vendor/three/addons/webxr/*"],
+                  "motions": ["synthetic/*.npz", "synthetic/*.json", "bvh_maps/*.yaml"],
                   "experiments": ["*.yaml", "policies/*/*/*"]},
     install_requires=[
         # torch: install torch==2.13.0 (the CPU wheel) *before* this package; see README.
@@ -33,7 +35,11 @@ setup(
         "onnx>=1.15",  # policy export (rsl-rl export_policy_to_onnx)
         "onnxscript>=0.2",
         "tensorboard>=2.14",
+        "fastapi>=0.110",  # the perceptual-study server (pointing study serve)
+        "uvicorn>=0.29",
+        "httpx>=0.27",  # FastAPI's TestClient (pointing study simulate drives the app in-process)
     ],
-    extras_require={"test": ["pytest>=8"]},
+    # playwright drives Debian's /usr/bin/chromium (apt install chromium); never `playwright install`
+    extras_require={"test": ["pytest>=8", "playwright>=1.40"]},
     entry_points={"console_scripts": ["pointing = experiments.cli:main"]},
 )

@@ -140,7 +140,7 @@ def evaluate(policy, gate: str) -> dict:
     if isinstance(policy, ReferenceReplay):
         policy.env = env
     obs = env.reset_to(targets)
-    start, end = env._hold
+    _, start, end = env._hold
     clip = env._clip.copy()
     steps = int(env._limit.max())
     in_hold_best = np.zeros(len(targets))

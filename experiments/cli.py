@@ -8,6 +8,7 @@ Subcommands (this layer is the only one that imports every package):
     pointing data clusters DIR                  (re)compute the dataset's target clusters
     pointing data figures DIR --out FILE        dataset figures (PDF or PNG)
     pointing data validate DIR                  check every clip of a dataset folder
+    pointing study export-stimuli|serve|simulate|analyze   the perceptual study (experiments/study_cli.py)
 
 Errors print one line ``pointing: error: ...`` and exit with status 2.
 """
@@ -170,7 +171,7 @@ def cmd_report(args: argparse.Namespace) -> None:
 
     if Path(args.out).suffix.lower() != ".pdf":
         raise CommandError(f"--out must end in .pdf, got {args.out}")
-    build_report(args.dir, args.out, run=args.run)
+    build_report(args.dir, args.out, run=args.run, study=args.study)
     print(f"wrote {args.out}")
 
 
@@ -293,6 +294,7 @@ def _add_evaluation_size_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from experiments.study_cli import add_study_parser
     from motions.dataset import DEFAULT_DATASET
 
     parser = argparse.ArgumentParser(prog="pointing", description="pointing-amp: pointing gestures with AMP")
@@ -349,6 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", help="folder written by `pointing eval`")
     p.add_argument("--out", required=True, help="output PDF")
     p.add_argument("--run", help="a training run folder (TensorBoard events) for training curves")
+    p.add_argument("--study", help="a `pointing study analyze` folder: its tables and figures are added")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("render", help="render a system's gesture at a target as a video")
@@ -359,6 +362,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.set_defaults(func=cmd_render)
+
+    add_study_parser(sub)
 
     p = data.add_parser("synth", help="generate the synthetic pointing dataset")
     p.add_argument("--seed", type=int, default=0, help="random seed (0 gives the shipped dataset)")
@@ -400,6 +405,9 @@ def main(argv: list[str] | None = None) -> int:
     from pointing_task.config import TargetError
     from pointing_task.evaluation.render import RenderError
     from pointing_task.evaluation.report import ReportError
+    from experiments.study_cli import StudyCommandError
+    from pointing_task.study.analysis import StudyAnalysisError
+    from pointing_task.study.stimuli import StimuliError
 
     args = build_parser().parse_args(argv)
     import torch
@@ -407,7 +415,8 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
     try:
         args.func(args)
-    except (CommandError, ExperimentError, TaskError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError, FileExistsError, FileNotFoundError) as e:
+    except (CommandError, ExperimentError, TaskError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError,
+            StudyCommandError, StudyAnalysisError, StimuliError, FileExistsError, FileNotFoundError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     return 0

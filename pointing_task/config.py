@@ -10,8 +10,9 @@ import numpy as np
 from motions.dataset import DEFAULT_DATASET
 from motions.humanoid import EMBODIMENTS, TIMESTEP
 
-GOAL_GATES = ("hold", "none")
-"""When r_G is paid: only while the reference clip holds its point, or at every step."""
+GOAL_GATES = ("hold", "none", "ramp")
+"""When r_G is paid: only while the reference clip holds its point; at every step; or ramped in over the
+clip's raise, paid in the hold, and not after it (``pointing_task.kernels.goal_weight``)."""
 
 WORKSPACE = {"radius_m": (0.3, 5.0), "height_m": (0.0, 3.5), "azimuth_deg": (-135.0, 135.0)}
 """Targets the environment accepts, around the standing character (world frame, pelvis above the

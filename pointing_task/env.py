@@ -103,7 +103,9 @@ class PointingVecEnv(VecEnv):
             validate_targets(self.library.targets + corner)
         fps = self.library.clip_fps
         bounds = np.array([c.phase_bounds for c in self.library.clips], dtype=np.float64)
-        self._hold = (np.ascontiguousarray(bounds[:, 1] / fps), np.ascontiguousarray(bounds[:, 2] / fps))
+        # (raise_start, hold_start, hold_end) of each clip, seconds: the goal gate's clock
+        self._hold = tuple(np.ascontiguousarray(bounds[:, k] / fps) for k in (0, 1, 2))
+        self._gate = kernels.GATE_CODES[cfg.goal_gate]
         self._clip_right = np.array([h == "right" for h in self.library.hands])
         self._hand_sign = np.where(self._clip_right, 1.0, -1.0)
 
@@ -262,7 +264,7 @@ class PointingVecEnv(VecEnv):
         cfg = self.cfg
         kernels.assemble_observations(self._sensors, POLICY_SENSOR_OFFSET, self._num_sensor_obs, self._clip,
                                       self._hand_sign, cfg.hand_input, cfg.phase_input, self._time,
-                                      self.library.clip_duration, cfg.goal_gate == "hold", *self._hold,
+                                      self.library.clip_duration, self._gate, *self._hold,
                                       self._steps, self._limit, cfg.aim_input, self._site_xpos, self._xmat,
                                       self._root_body, self._targets, self._clip_right, self._elbow, self._wrist,
                                       critic, self._phase_buf)
@@ -291,7 +293,7 @@ class PointingVecEnv(VecEnv):
         self._stats = kernels.evaluate_step(
             self._site_xpos, self._qpos, self._qvel, self._batch.warning, _BAD_WARNINGS, self._targets, self._clip, self._clip_right,
             self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
-            cfg.goal_gate == "hold", cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
+            self._gate, cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"])
         blown = o["blown"]
         if self._stats[1]:  # keep NaNs and garbage out of the observations; the caller resets the env

@@ -26,9 +26,27 @@ def apply_actions(actions, clip, scale, lo, hi, ctrl) -> None:
             ctrl[i, j] = min(max(a, lo[j]), hi[j])
 
 
+GATE_CODES = {"none": 0, "hold": 1, "ramp": 2}
+"""``PointingEnvCfg.goal_gate`` → the integer the kernels take."""
+
+
+@numba.njit(cache=True)
+def goal_weight(gate, t, raise_start, hold_start, hold_end) -> float:
+    """The weight of r_G at clip time ``t`` (seconds): 1 always (gate 0, "none"); 1 in the hold, else 0
+    (1, "hold"); 0 before the raise, rising linearly over the raise to 1 at the hold, 1 in the hold, 0
+    after it (2, "ramp")."""
+    if gate == 0:
+        return 1.0
+    if hold_start <= t <= hold_end:
+        return 1.0
+    if gate == 2 and raise_start <= t < hold_start:
+        return (t - raise_start) / (hold_start - raise_start)
+    return 0.0
+
+
 @numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
-                  time, dt, steps, limit, hold_start, hold_end, gate_hold, max_speed, free_root, fall_height,
+                  time, dt, steps, limit, raise_start, hold_start, hold_end, gate, max_speed, free_root, fall_height,
                   goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -56,8 +74,9 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                            targets[i, 2] - site_xpos[i, w, 2], site_xpos[i, w, 0] - site_xpos[i, e, 0],
                            site_xpos[i, w, 1] - site_xpos[i, e, 1], site_xpos[i, w, 2] - site_xpos[i, e, 2])
         angle_deg[i] = math.degrees(ang)
-        active[i] = (not gate_hold) or (hold_start[c] <= time[i] <= hold_end[c])
-        goal[i] = r_pt_of_angle(ang) if (active[i] and not blown[i]) else 0.0
+        weight = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
+        active[i] = weight > 0.0
+        goal[i] = weight * r_pt_of_angle(ang) if (active[i] and not blown[i]) else 0.0
         fallen[i] = free_root and (not blown[i]) and qpos[i, 2] < fall_height
         terminated[i] = blown[i] or fallen[i]
         truncated[i] = (steps[i] >= limit[i]) and not terminated[i]
@@ -106,9 +125,9 @@ def amp_from_sim(rows, qpos, qvel, xmat, site_xpos, hinge_q, hinge_v, key_sites,
 
 @numba.njit(cache=True)
 def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_input, phase_input, time,
-                          duration, gate_hold, hold_start, hold_end, steps, limit, aim_input, site_xpos, xmat,
+                          duration, gate, raise_start, hold_start, hold_end, steps, limit, aim_input, site_xpos, xmat,
                           root_body, targets, clip_right, elbow_sites, wrist_sites, out, phase_out) -> None:
-    """The critic buffer (N, num_policy + 3) = [policy | phase, goal_active, episode_progress]; the
+    """The critic buffer (N, num_policy + 3) = [policy | phase, goal weight, episode_progress]; the
     phase also into ``phase_out`` (N,). ``aim``: the clip hand's unit elbow→wrist and wrist→target
     directions in the root frame."""
     for i in range(out.shape[0]):
@@ -135,5 +154,5 @@ def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_
             col += 1
         out[i, col] = phase
         c = clip[i]
-        out[i, col + 1] = (not gate_hold) or (hold_start[c] <= time[i] <= hold_end[c])
+        out[i, col + 1] = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
         out[i, col + 2] = steps[i] / limit[i]

@@ -9,6 +9,7 @@ import torch
 
 import pointing_task
 from motions.features import amp_frame_features
+from pointing_task import kernels
 from pointing_task.config import TargetError, WORKSPACE, PointingEnvCfg, validate_targets
 from pointing_task.env import PointingVecEnv
 from pointing_task.registry import TaskError, list_tasks, make_env_cfg, make_vec_env
@@ -115,10 +116,29 @@ def test_reward_is_r_pt_of_the_clip_hand_and_gated_to_the_hold():
             wrist = d.site_xpos[m.site(f"{hand}_wrist").id]
             if env._steps[i] > 0:  # not reset in this step: the state is the one rewarded
                 assert r[i].item() == pytest.approx(float(pointing_reward(elbow, wrist, env.targets[i])), abs=1e-6)
-        start, end = hold._hold
+        _, start, end = hold._hold
         inside = (hold._time >= start[hold._clip]) & (hold._time <= end[hold._clip])
         outside = ~inside & (hold._steps > 0)
         assert torch.all(r_hold[torch.from_numpy(outside)] == 0)
+
+
+def test_ramp_gate_weights_r_pt_over_the_raise():
+    # weight by hand for a clip with raise 1.0 s, hold 2.0–3.0 s: t = 0.5 → 0, 1.5 → 0.5, 2.5 → 1, 3.5 → 0
+    for t, w in ((0.5, 0.0), (1.5, 0.5), (2.0, 1.0), (2.5, 1.0), (3.5, 0.0)):
+        assert kernels.goal_weight(2, t, 1.0, 2.0, 3.0) == pytest.approx(w)
+        assert kernels.goal_weight(1, t, 1.0, 2.0, 3.0) == (1.0 if 2.0 <= t <= 3.0 else 0.0)
+        assert kernels.goal_weight(0, t, 1.0, 2.0, 3.0) == 1.0
+    free = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="none", nthread=1)
+    ramp = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", nthread=1)
+    a = torch.zeros(8, free.num_actions)
+    for _ in range(60):
+        _, r, _, _ = free.step(a)
+        _, r_ramp, _, _ = ramp.step(a)
+        rise, start, end = ramp._hold
+        c = ramp._clip
+        weight = np.clip((ramp._time - rise[c]) / (start[c] - rise[c]), 0.0, 1.0) * (ramp._time <= end[c])
+        keep = torch.from_numpy(ramp._steps > 0)
+        assert torch.allclose(r_ramp[keep], (r * torch.from_numpy(weight).float())[keep], atol=1e-6)
 
 
 def test_episode_length_reference_init_and_time_outs():

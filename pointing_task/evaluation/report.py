@@ -109,8 +109,38 @@ def _training_curves(pdf, run: Path) -> None:
     plt.close(fig)
 
 
-def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | os.PathLike | None = None) -> Path:
-    """Write the report PDF (atomically) from an evaluation folder; return its path."""
+def _study_pages(pdf, folder: Path) -> None:
+    """The perceptual study's tables and figures (a ``pointing study analyze`` folder)."""
+    path = folder / "summary.json"
+    if not path.is_file():
+        raise ReportError(f"{folder} is not a study analysis folder (no summary.json); run `pointing study analyze`")
+    summary = json.loads(path.read_text())
+    rows = [[name, str(s["participants"]), f"{s['accuracy_mean']:.2f} ± {s['accuracy_sd']:.2f}",
+             f"{s['naturalness_mean']:.2f} ± {s['naturalness_sd']:.2f}"] for name, s in summary["systems"].items()]
+    _table_page(pdf, f"Perceptual study: {summary['participants']} participants, {summary['answers']} answers",
+                ["system", "participants", "referential accuracy", "naturalness MOS"], rows,
+                f"Means ± sd over participants' means. Database: {summary['db']}. Check who the participants were: "
+                "`pointing study simulate` fills a database with SIMULATED participants (user agent "
+                "'simulated participant'), whose answers are not human data.")
+    rows = [[t["measure"], t["a"], t["b"], str(t["n"]), f"{t['p']:.2g}", f"{t['p_holm']:.2g}",
+             "yes" if t["significant"] else "no"] for t in summary["tests"]]
+    rows += [["across vs side", v["system"], "", str(v["n"]), f"{v['p']:.2g}", f"{v['p_holm']:.2g}",
+              "yes" if v["significant"] else "no"] for v in summary["views"]]
+    _table_page(pdf, f"Wilcoxon signed-rank tests, Holm–Bonferroni, α = {summary['alpha']}",
+                ["measure", "a", "b", "n", "p", "p (Holm)", "significant"], rows,
+                "Paired by participant; Holm within each measure's pairs and over the systems for the views.")
+    for name in ("study_results.png", "study_views.png"):
+        if (folder / name).is_file():
+            fig, ax = plt.subplots(figsize=(8.27, 5.5))
+            ax.imshow(plt.imread(folder / name))
+            ax.axis("off")
+            pdf.savefig(fig)
+            plt.close(fig)
+
+
+def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | os.PathLike | None = None,
+                 study: str | os.PathLike | None = None) -> Path:
+    """Write the report PDF (atomically) from an evaluation folder (and a study analysis); return its path."""
     folder, out = Path(folder), Path(out)
     metrics, grids = _load(folder)
     systems = list(metrics["systems"])
@@ -252,5 +282,7 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
 
         if run is not None:
             _training_curves(pdf, Path(run))
+        if study is not None:
+            _study_pages(pdf, Path(study))
     atomic_write_bytes(out, buf.getvalue())
     return out
