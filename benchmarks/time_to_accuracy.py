@@ -40,6 +40,7 @@ def main(argv=None) -> int:
 
     from experiments.config import load_experiment, train_cfg
     from experiments.train import learn_more, use_update_threads
+    from experiments.validation import gesture_scores
     from motions.dataset import load_dataset
     from pointing_task import make_vec_env
     from pointing_task.clusters import nearest_cluster
@@ -61,14 +62,8 @@ def main(argv=None) -> int:
     last: dict = {}
     use_update_threads(runner, exp["update_threads"], record=last)
 
-    def evaluate():
-        motions = rollout_motions(runner.get_inference_policy(), eval_env, points)
-        acc = [m.accuracy(t) for m, t in zip(motions, points)]
-        # the gesture's structure: is the hand back near its start (< 10 cm) at the end, as in the clips?
-        back = [np.linalg.norm(m.pointing_arm()[1][-1] - m.pointing_arm()[1][0]) < 0.10 for m in motions]
-        return {"mean_r_pt": float(np.mean([a.r_pt for a in acc])), "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
-                "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
-                "held_fraction": float(np.mean([a.held for a in acc])), "retracted_fraction": float(np.mean(back))}
+    def evaluate():  # the gesture's structure too: is the hand back near its start at the end, as in the clips?
+        return gesture_scores(rollout_motions(runner.get_inference_policy(), eval_env, points), points)
 
     curve, trained, samples, iterations = [], 0.0, 0, 0
     per_iteration = exp["num_envs"] * exp["runner"]["num_steps_per_env"]

@@ -1,8 +1,10 @@
 # AMP base without the run-time (phase) input: the paper's ablation "AMP base no runtime".
 name: amp_no_runtime
-iterations: 650             # per policy: ~2.7 M samples, ~4 min on 2 cores (docs/learner.md)
+iterations: 800             # per policy: ~3.3 M samples, ~6 min on 2 cores (docs/learner.md)
+validate_every: 50          # keep the iteration whose gestures point and retract best (experiments/validation.py)
 clusters: 1
 env:
+  goal_gate: ramp          # ours: r_G ramped in over the clip's raise, paid in the hold, not after (docs/learner.md)
   phase_input: false
 algorithm:
   amp_cfg:

@@ -1,9 +1,11 @@
 # AMP-pfnn (paper §AMP-pfnn): phase-functioned discriminator, phase input, one policy per target
 # cluster (8 cluster(s) of the MeanShift partition); at test time the nearest training target's cluster.
 name: amp_pfnn_8
-iterations: 650             # per policy: ~2.7 M samples, ~4 min on 2 cores (docs/learner.md)
+iterations: 800             # per policy: ~3.3 M samples, ~6 min on 2 cores (docs/learner.md)
+validate_every: 50          # keep the iteration whose gestures point and retract best (experiments/validation.py)
 clusters: 8
 env:
+  goal_gate: ramp          # ours: r_G ramped in over the clip's raise, paid in the hold, not after (docs/learner.md)
   phase_input: true
 algorithm:
   amp_cfg:

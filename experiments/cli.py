@@ -276,9 +276,10 @@ def cmd_train(args: argparse.Namespace) -> None:
         from experiments.moglow_train import train_moglow
 
         facts = train_moglow(exp, args.out, resume=args.resume)
-        print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min, best validation NLL "
-              f"{facts['best_val_nll_bits']:.2f} bits/frame at step {facts['best_step']}, {facts['parameters'] / 1e6:.2f} M "
-              f"parameters; run {Path(args.resume) if args.resume else Path(args.out) / exp['name']}")
+        print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min; kept step {facts['best_step']} "
+              f"(by {facts['select_by']}): validation NLL {facts['best_val_nll_bits']:.2f} bits/frame, r_pt "
+              f"{facts['best_val_r_pt']:.3f}; {facts['parameters'] / 1e6:.2f} M parameters; "
+              f"run {Path(args.resume) if args.resume else Path(args.out) / exp['name']}")
         return
     for facts in train_experiment(exp, args.out, resume=args.resume):
         print(f"{facts['task']}: {facts['iterations']} iterations, {facts['samples'] / 1e6:.2f} M samples, "

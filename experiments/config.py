@@ -14,6 +14,8 @@ Top-level keys (all optional except ``name``):
     actor: {...}                # rsl-rl MLPModel kwargs (hidden_dims, activation, obs_normalization, distribution_cfg)
     critic: {...}
     update_threads: 2           # torch threads for the update (collection always uses 1)
+    validate_every: 0           # iterations between validations; the best is kept as policy.pt (0: the last)
+    validation_targets: 64      # gestures per validation (experiments/validation.py)
 
 An unknown key at any level is an error that names it. ``--set a.b=value`` overrides (value parsed
 as YAML). :func:`resolve` returns the full rsl-rl train_cfg of every policy of the experiment.
@@ -43,6 +45,8 @@ DEFAULTS = {
               "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.3}},
     "critic": {"class_name": "MLPModel", "hidden_dims": [256, 128], "activation": "elu", "obs_normalization": True},
     "update_threads": 2,
+    "validate_every": 0,
+    "validation_targets": 64,
 }
 RUNNER_KEYS = {"num_steps_per_env", "save_interval"}
 MODEL_KEYS = {"class_name", "hidden_dims", "activation", "obs_normalization", "distribution_cfg"}
@@ -106,9 +110,11 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> dic
         raise ExperimentError(f"{path}: 'name' (a string) is required")
     if str(exp["clusters"]) not in ("1", "3", "8", "natural"):
         raise ExperimentError(f"clusters must be 1, 3, 8 or natural, got {exp['clusters']!r}")
-    for key in ("num_envs", "iterations"):
+    for key in ("num_envs", "iterations", "validation_targets"):
         if not isinstance(exp[key], int) or exp[key] < 1:
             raise ExperimentError(f"{key} must be a positive integer, got {exp[key]!r}")
+    if not isinstance(exp["validate_every"], int) or exp["validate_every"] < 0:
+        raise ExperimentError(f"validate_every must be an integer ≥ 0, got {exp['validate_every']!r}")
     from pointing_task.registry import TaskError, make_env_cfg
     from rsl_amp import AMPConfig
 

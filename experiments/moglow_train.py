@@ -10,7 +10,9 @@ Experiment keys (an unknown key at any level is an error naming it)::
     learning_rate: 1.0e-3         # Noam: linear warm-up, then ∝ step^-0.5, floored at min_learning_rate
     warmup_steps: 500
     min_learning_rate: 1.0e-4
-    validate_every: 200           # validation NLL on the test clips' windows; the best step is kept
+    validate_every: 200           # validation on the test clips: NLL of their windows, and r_pt of gestures
+                                  # synthesised for their targets (as the evaluation system does)
+    select_by: val_r_pt           # which of the two picks the kept step: val_r_pt or val_nll
     patience: 0                   # stop after this many validations without a new best (0: never)
     threads: 2                    # torch threads
     temperature: 1.0              # sampling temperature of the evaluation system
@@ -34,6 +36,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 import yaml
 
@@ -42,9 +45,10 @@ from experiments.config import ExperimentError
 MOGLOW_DEFAULTS = {
     "name": "moglow", "model": "moglow", "steps": 4000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
     "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "patience": 0, "threads": 2,
-    "temperature": 1.0,
+    "temperature": 1.0, "select_by": "val_r_pt",
     "moglow": {}, "windows": {}, "dataset": None,
 }
+SELECT_BY = ("val_r_pt", "val_nll")
 CHECKPOINT, MODEL_FILE = "checkpoint.pt", "moglow.pt"
 
 
@@ -78,6 +82,8 @@ def load_moglow_experiment(raw: dict, where: str) -> dict:
     for key in ("learning_rate", "min_learning_rate", "temperature"):
         if not isinstance(exp[key], (int, float)) or not exp[key] > 0:
             raise ExperimentError(f"{where}: {key} must be a positive number, got {exp[key]!r}")
+    if exp["select_by"] not in SELECT_BY:
+        raise ExperimentError(f"{where}: select_by must be one of {SELECT_BY}, got {exp['select_by']!r}")
     if not isinstance(exp["name"], str) or not exp["name"]:
         raise ExperimentError(f"{where}: 'name' (a string) is required")
     return exp
@@ -141,13 +147,15 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
     model = MoGlow(cfg, seed=exp["seed"])
     opt = torch.optim.Adam(model.parameters(), lr=exp["learning_rate"], betas=(0.9, 0.999), eps=1e-8)
     gen = torch.Generator().manual_seed(exp["seed"])
-    step, best, seconds = 0, {"val_nll_bits": float("inf"), "step": 0}, 0.0
+    step, best, seconds = 0, {"val_nll_bits": float("inf"), "val_r_pt": 0.0, "score": -float("inf"), "step": 0}, 0.0
     if resume is not None:
         ck = torch.load(run / CHECKPOINT, weights_only=False)
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         gen.set_state(ck["generator"])
         step, best, seconds = ck["step"], ck["best"], ck["seconds"]
+        best.setdefault("val_r_pt", 0.0)  # checkpoints from before validation by accuracy
+        best.setdefault("score", -best["val_nll_bits"])
     run.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(run / "config.yaml", yaml.safe_dump({"experiment": exp, "moglow": dataclasses.asdict(cfg),
                                                             "windows": dataclasses.asdict(spec)},
@@ -156,12 +164,22 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
     vp, vc = torch.from_numpy(val_poses), torch.from_numpy(val_ctrl)
     writer = SummaryWriter(log_dir=str(run))
 
-    def validate() -> float:
+    from pointing_task.evaluation.moglow import MoGlowSystem
+
+    test_targets = np.array([c.target for c in ds.split("test")])
+
+    def validate() -> tuple[float, float]:
+        """(validation NLL bits/frame, mean r_pt of gestures synthesised for the test targets)."""
         model.eval()
         with torch.no_grad():
             v = float(model.nll_bits_per_frame(vp, vc))
+            motions = MoGlowSystem(model, data.meta(), exp["temperature"], seed=0).generate(test_targets)
         model.train()
-        return v
+        torch.set_num_threads(exp["threads"])
+        return v, float(np.mean([m.accuracy(t).r_pt for m, t in zip(motions, test_targets)]))
+
+    def score(nll: float, r_pt: float) -> float:  # larger is better
+        return r_pt if exp["select_by"] == "val_r_pt" else -nll
 
     def save_checkpoint() -> None:
         buf = io.BytesIO()
@@ -192,16 +210,17 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
             loss_sum, loss_n = loss_sum + float(loss.detach()), loss_n + 1
             bar.update(1)
             if step % exp["validate_every"] == 0 or step == exp["steps"]:
-                val = validate()
+                val, val_r_pt = validate()
                 seconds = time.perf_counter() - start
                 writer.add_scalar("Loss/train_nll_bits", loss_sum / loss_n, step)
                 writer.add_scalar("Loss/val_nll_bits", val, step)
+                writer.add_scalar("Eval/val_r_pt", val_r_pt, step)
                 writer.add_scalar("Train/learning_rate", lr, step)
                 writer.flush()
-                bar.set_postfix(train=f"{loss_sum / loss_n:.2f}", val=f"{val:.2f}")
+                bar.set_postfix(train=f"{loss_sum / loss_n:.2f}", val=f"{val:.2f}", r_pt=f"{val_r_pt:.3f}")
                 loss_sum, loss_n = 0.0, 0
-                if val < best["val_nll_bits"]:
-                    best = {"val_nll_bits": val, "step": step}
+                if score(val, val_r_pt) > best["score"]:
+                    best = {"val_nll_bits": val, "val_r_pt": val_r_pt, "score": score(val, val_r_pt), "step": step}
                     save_model_file(run / MODEL_FILE, model, exp, data.meta(), step, val)
                 save_checkpoint()
                 if exp["patience"] and step - best["step"] >= exp["patience"] * exp["validate_every"]:
@@ -211,7 +230,8 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
     params = sum(p.numel() for p in model.parameters())
     facts = {"task": "moglow", "steps": step, "stopped_early": stopped is not None, "seconds": seconds,
              "best_step": best["step"],
-             "best_val_nll_bits": best["val_nll_bits"], "parameters": params,
+             "best_val_nll_bits": best["val_nll_bits"], "best_val_r_pt": best["val_r_pt"],
+             "select_by": exp["select_by"], "parameters": params,
              "train_windows": int(len(poses)), "val_windows": int(len(vp)),
              "samples": step * exp["batch_size"], "commit": _commit()}
     atomic_write_bytes(run / "train.json", (json.dumps(facts, indent=1) + "\n").encode())

@@ -2,7 +2,8 @@
 
 Run folder ``OUT/<name>/<task id>/``: ``config.yaml`` (the resolved experiment and train_cfg),
 TensorBoard events and ``model_<it>.pt`` checkpoints (rsl-rl), ``policy.onnx`` (exported at the end),
-``train.json`` (wall-clock, samples, commit). ``--resume`` continues from a run folder's newest
+``policy.pt`` (the kept iteration: the best validation score, experiments/validation.py; the last
+iteration without validation), ``train.json`` (wall-clock, samples, commit, validations). ``--resume`` continues from a run folder's newest
 checkpoint. Collection runs on one torch thread, the update on ``update_threads``.
 """
 
@@ -22,6 +23,7 @@ import torch
 import yaml
 
 from experiments.config import ExperimentError, task_ids, train_cfg
+from experiments.validation import PolicyValidator
 
 
 def _commit() -> str:
@@ -142,16 +144,44 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
     if resume:
         runner.load(str(latest_checkpoint(run)))
     total = exp["iterations"]
+    first = runner.current_learning_iteration + 1 if resume else 0
+    validator = PolicyValidator(task_id, exp, exp["validation_targets"]) if exp["validate_every"] else None
+    kept: dict = {}
+    validations: list[dict] = []
+    done = 0
+
+    def after_update() -> None:
+        """Tick the bar; every validate_every iterations score the policy and keep the best (experiments/validation.py)."""
+        nonlocal done, kept
+        done += 1
+        bar.update(1)
+        if validator is None or done % exp["validate_every"]:
+            return
+        scores = {"iteration": first + done - 1, **validator(runner)}
+        runner.alg.train_mode()  # get_inference_policy() switched to eval mode; learning goes on
+        validations.append(scores)
+        if runner.logger.writer is not None:
+            for key in ("complete_r_pt", "mean_r_pt", "retracted_fraction"):
+                runner.logger.writer.add_scalar(f"Validation/{key}", scores[key], scores["iteration"])
+        if not kept or scores["complete_r_pt"] > kept["complete_r_pt"]:
+            kept = scores
+            save_policy(runner, run / POLICY_FILE)
+        bar.set_postfix(r_pt=f"{scores['mean_r_pt']:.3f}", back=f"{scores['retracted_fraction']:.2f}",
+                        kept=kept["iteration"])
+
     start = time.perf_counter()
     # one learn() call: rsl-rl opens a new TensorBoard events file at every call
     with tqdm(total=total, desc=task_id, unit="it", file=sys.stderr) as bar:
-        use_update_threads(runner, exp["update_threads"], on_update=lambda: bar.update(1))
+        use_update_threads(runner, exp["update_threads"], on_update=after_update)
         learn_more(runner, total, continuing=resume, random_start=not resume)
     seconds = time.perf_counter() - start
     runner.export_policy_to_onnx(str(run), "policy.onnx")
-    save_policy(runner, run / POLICY_FILE)
+    if not kept:  # no validation: the last iteration
+        save_policy(runner, run / POLICY_FILE)
     facts = {"task": task_id, "iterations": runner.current_learning_iteration + 1, "seconds": seconds,
-             "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": _commit()}
+             "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": _commit(),
+             "kept_iteration": kept.get("iteration", runner.current_learning_iteration), "kept": kept,
+             "validations": validations}
     (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
     return facts
 

@@ -24,27 +24,32 @@ def default_moglow_run() -> Path:
 
 
 class MoGlowSystem(System):
-    """Samples a trained ``moglow.pt``; ``temperature`` defaults to the one it was trained with."""
+    """Samples a MoGlow model: :meth:`load` reads a trained ``moglow.pt`` (temperature defaults to the
+    one it was trained with); the constructor takes a model in memory (training validates with it)."""
 
     kind = "kinematic"
 
-    def __init__(self, run: str | Path | None = None, temperature: float | None = None, seed: int = 0):
-        from experiments.moglow_train import MODEL_FILE, load_model_file
-
-        self.run = Path(run) if run is not None else default_moglow_run()
-        path = self.run / MODEL_FILE if self.run.is_dir() else self.run
-        if not path.exists():
-            raise FileNotFoundError(f"{path}: no trained MoGlow; run `pointing train experiments/moglow.yaml`")
-        self.path = path
-        self.model, self.meta, trained_temperature = load_model_file(path)
-        self.temperature = float(temperature if temperature is not None else trained_temperature)
+    def __init__(self, model, meta: dict, temperature: float = 1.0, seed: int = 0, run: Path | None = None):
+        self.model, self.meta, self.temperature, self.seed, self.run = model, meta, float(temperature), seed, run
         if not self.temperature > 0:
             raise ValueError(f"temperature must be positive, got {self.temperature}")
-        self.seed = seed
+
+    @classmethod
+    def load(cls, run: str | Path | None = None, temperature: float | None = None, seed: int = 0) -> "MoGlowSystem":
+        from experiments.moglow_train import MODEL_FILE, load_model_file
+
+        run = Path(run) if run is not None else default_moglow_run()
+        path = run / MODEL_FILE if run.is_dir() else run
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: no trained MoGlow; run `pointing train experiments/moglow.yaml`")
+        model, meta, trained_temperature = load_model_file(path)
+        return cls(model, meta, temperature if temperature is not None else trained_temperature, seed, run)
 
     def describe(self) -> dict:
         import json
 
+        if self.run is None:
+            return {"run": None, "temperature": self.temperature, "policies": {}}
         facts = self.run / "train.json" if self.run.is_dir() else None
         train = json.loads(facts.read_text()) if facts is not None and facts.exists() else {}
         return {"run": str(self.run), "temperature": self.temperature, "policies": {"moglow": train} if train else {}}

@@ -180,7 +180,7 @@ for _name in ("amp_base", "amp_no_runtime", "amp_pfnn_1", "amp_pfnn_3", "amp_pfn
 def _moglow_system(run: str | None = None, temperature: float | None = None, seed: int = 0) -> System:
     from pointing_task.evaluation.moglow import MoGlowSystem
 
-    return MoGlowSystem(run, temperature=temperature, seed=seed)
+    return MoGlowSystem.load(run, temperature=temperature, seed=seed)
 
 
 register_system("moglow", _moglow_system)

@@ -1,0 +1,50 @@
+"""Which training iteration to keep: AMP training oscillates (the policy and discriminator chase each
+other), so the last iteration is not the best one. Every ``validate_every`` iterations the
+deterministic policy performs a gesture for each of ``validation_targets`` targets drawn from the
+task's own training distribution (a training clip's target plus a uniform offset in the target box,
+seeded; never the evaluation grid), and the iteration with the best **complete-gesture accuracy** is
+kept: the mean over gestures of r_pt × [the hand is back within 10 cm of its start at the end]. A
+gesture that points but never retracts counts 0, as one that retracts but never points does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+RETRACT_M = 0.10
+"""A gesture is retracted when the pointing wrist ends within this distance of where it started."""
+
+
+def gesture_scores(motions, targets: np.ndarray) -> dict:
+    """Accuracy and structure of gestures at their targets (the evaluation's accuracy)."""
+    acc = [m.accuracy(t) for m, t in zip(motions, targets)]
+    r = np.array([a.r_pt for a in acc])
+    back = np.array([np.linalg.norm(m.pointing_arm()[1][-1] - m.pointing_arm()[1][0]) < RETRACT_M for m in motions])
+    angles = np.array([a.angle_deg for a in acc])
+    return {"mean_r_pt": float(r.mean()), "mean_angle_deg": float(angles.mean()),
+            "median_angle_deg": float(np.median(angles)), "held_fraction": float(np.mean([a.held for a in acc])),
+            "retracted_fraction": float(back.mean()), "complete_r_pt": float((r * back).mean())}
+
+
+def validation_targets(clip_targets: np.ndarray, box_m: float, count: int, seed: int) -> np.ndarray:
+    """(count, 3) targets: clip targets (cycled, shuffled) plus uniform offsets in the ``box_m`` cube."""
+    rng = np.random.default_rng(seed)
+    picks = clip_targets[rng.permutation(np.resize(np.arange(len(clip_targets)), count))]
+    return picks + rng.uniform(-box_m / 2, box_m / 2, picks.shape)
+
+
+class PolicyValidator:
+    """Scores a runner's current deterministic policy on a fixed set of validation targets."""
+
+    def __init__(self, task_id: str, exp: dict, count: int):
+        from pointing_task import make_vec_env
+
+        self.env = make_vec_env(task_id, count, seed=exp["seed"] + 1, **exp["env"])
+        self.targets = validation_targets(self.env.library.targets, self.env.cfg.target_box_m, count,
+                                          seed=exp["seed"] + 1)
+
+    def __call__(self, runner) -> dict:
+        from pointing_task.evaluation.policy import rollout_motions
+
+        motions = rollout_motions(runner.get_inference_policy(), self.env, self.targets)
+        return gesture_scores(motions, self.targets)
