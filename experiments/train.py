@@ -161,9 +161,9 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
         runner.alg.train_mode()  # get_inference_policy() switched to eval mode; learning goes on
         validations.append(scores)
         if runner.logger.writer is not None:
-            for key in ("complete_r_pt", "mean_r_pt", "retracted_fraction"):
+            for key in ("score", "mean_r_pt", "retracted_fraction"):
                 runner.logger.writer.add_scalar(f"Validation/{key}", scores[key], scores["iteration"])
-        if not kept or scores["complete_r_pt"] > kept["complete_r_pt"]:
+        if not kept or scores["score"] > kept["score"]:
             kept = scores
             save_policy(runner, run / POLICY_FILE)
         bar.set_postfix(r_pt=f"{scores['mean_r_pt']:.3f}", back=f"{scores['retracted_fraction']:.2f}",

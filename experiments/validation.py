@@ -2,9 +2,11 @@
 other), so the last iteration is not the best one. Every ``validate_every`` iterations the
 deterministic policy performs a gesture for each of ``validation_targets`` targets drawn from the
 task's own training distribution (a training clip's target plus a uniform offset in the target box,
-seeded; never the evaluation grid), and the iteration with the best **complete-gesture accuracy** is
-kept: the mean over gestures of r_pt × [the hand is back within 10 cm of its start at the end]. A
-gesture that points but never retracts counts 0, as one that retracts but never points does.
+seeded; never the evaluation grid), and the iteration with the best **gesture score** is kept: the
+mean over gestures of r_pt × (1 + [the hand is back within 10 cm of its start at the end]) / 2. A
+gesture that points but never retracts counts half its accuracy; one that retracts but never points
+counts nothing. (Retraction is learned late, if at all, in a short training: the half credit still
+ranks the iterations of a policy that has not learned it yet by accuracy.)
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ def gesture_scores(motions, targets: np.ndarray) -> dict:
     angles = np.array([a.angle_deg for a in acc])
     return {"mean_r_pt": float(r.mean()), "mean_angle_deg": float(angles.mean()),
             "median_angle_deg": float(np.median(angles)), "held_fraction": float(np.mean([a.held for a in acc])),
-            "retracted_fraction": float(back.mean()), "complete_r_pt": float((r * back).mean())}
+            "retracted_fraction": float(back.mean()), "complete_r_pt": float((r * back).mean()),
+            "score": float((r * (1 + back) / 2).mean())}
 
 
 def validation_targets(clip_targets: np.ndarray, box_m: float, count: int, seed: int) -> np.ndarray:
