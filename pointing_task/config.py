@@ -84,6 +84,12 @@ class PointingEnvCfg:
     """``"none"``: r_G at every step (the paper); ``"hold"``: only while the reference clip holds its
     point. "none" learned more accurate holds with no loss of the gesture's structure in
     ``benchmarks/goal_gate_experiment.py`` (docs/environment.md)."""
+    rest_sigma_m: float = 0.0
+    """> 0: after the clip's hold, also reward the pointing wrist's return to where the clip's wrist
+    rests (its first frame): R_PT_MAX·exp(−(d/σ)²), weighted from 0 at the hold's end to 1 when the
+    clip's hand is back at rest (``kernels.rest_weight``). Ours, not the paper's: with r_G paid only
+    up to the hold, retraction is left to the discriminator alone, which teaches it slowly
+    (docs/learner.md). 0 (default): off."""
     episode_margin_s: float = 0.5
     """Episode length = the clip's duration plus this margin, seconds."""
     random_start_fraction: float = 0.25
@@ -129,6 +135,8 @@ class PointingEnvCfg:
             bad("target_box_m", "must be in [0, 1] metres")
         if self.goal_gate not in GOAL_GATES:
             bad("goal_gate", f"must be one of {GOAL_GATES}")
+        if not (0.0 <= self.rest_sigma_m <= 1.0):
+            bad("rest_sigma_m", "must be in [0, 1] metres")
         if self.episode_margin_s < 0:
             bad("episode_margin_s", "must be ≥ 0")
         if not 0.0 <= self.random_start_fraction <= 1.0:

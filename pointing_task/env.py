@@ -106,6 +106,9 @@ class PointingVecEnv(VecEnv):
         # (raise_start, hold_start, hold_end) of each clip, seconds: the goal gate's clock
         self._hold = tuple(np.ascontiguousarray(bounds[:, k] / fps) for k in (0, 1, 2))
         self._gate = kernels.GATE_CODES[cfg.goal_gate]
+        self._rest_end = np.ascontiguousarray(bounds[:, 3] / fps)
+        self._rest_wrist = np.array([c.keypoints[0, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+                                     for c in self.library.clips], dtype=np.float64)
         self._clip_right = np.array([h == "right" for h in self.library.hands])
         self._hand_sign = np.where(self._clip_right, 1.0, -1.0)
 
@@ -293,7 +296,7 @@ class PointingVecEnv(VecEnv):
         self._stats = kernels.evaluate_step(
             self._site_xpos, self._qpos, self._qvel, self._batch.warning, _BAD_WARNINGS, self._targets, self._clip, self._clip_right,
             self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
-            self._gate, cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
+            self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"])
         blown = o["blown"]
         if self._stats[1]:  # keep NaNs and garbage out of the observations; the caller resets the env

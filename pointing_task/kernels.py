@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from motions.features import amp_row
-from motions.reward import r_pt_of_angle, vector_angle
+from motions.reward import R_PT_MAX, r_pt_of_angle, vector_angle
 
 
 @numba.njit(cache=True)
@@ -45,8 +45,20 @@ def goal_weight(gate, t, raise_start, hold_start, hold_end) -> float:
 
 
 @numba.njit(cache=True)
+def rest_weight(t, hold_end, end) -> float:
+    """The weight of the rest reward at clip time ``t``: 0 until the hold ends, rising linearly over
+    the clip's retraction to 1 when its hand is back at rest, 1 after."""
+    if t <= hold_end:
+        return 0.0
+    if t >= end:
+        return 1.0
+    return (t - hold_end) / (end - hold_end)
+
+
+@numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
-                  time, dt, steps, limit, raise_start, hold_start, hold_end, gate, max_speed, free_root, fall_height,
+                  time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
+                  max_speed, free_root, fall_height,
                   goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -77,6 +89,13 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         weight = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
         active[i] = weight > 0.0
         goal[i] = weight * r_pt_of_angle(ang) if (active[i] and not blown[i]) else 0.0
+        if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
+            rw = rest_weight(time[i], hold_end[c], rest_end[c])
+            if rw > 0.0:
+                d2 = 0.0
+                for a in range(3):
+                    d2 += (site_xpos[i, w, a] - rest_wrist[c, a]) ** 2
+                goal[i] += rw * R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
         fallen[i] = free_root and (not blown[i]) and qpos[i, 2] < fall_height
         terminated[i] = blown[i] or fallen[i]
         truncated[i] = (steps[i] >= limit[i]) and not terminated[i]

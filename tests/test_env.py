@@ -328,3 +328,27 @@ def test_ampppo_runs_on_the_pointing_env(discriminator):
     assert runner.alg.amp_cfg.amp_dim == env.amp_dim
     runner.learn(2)
     assert runner.alg.replay.size == 128 and torch.isfinite(runner.alg.replay.pairs[:128]).all()
+
+
+def test_rest_reward_after_the_hold_by_hand():
+    # rest weight by hand: hold ends 3.0 s, clip rests at 4.0 s: t = 2.5 → 0, 3.5 → 0.5, 4.5 → 1
+    for t, w in ((2.5, 0.0), (3.5, 0.5), (4.5, 1.0)):
+        assert kernels.rest_weight(t, 3.0, 4.0) == pytest.approx(w)
+    plain = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", nthread=1)
+    rest = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", rest_sigma_m=0.1, nthread=1)
+    a = torch.zeros(8, plain.num_actions)
+    seen = 0
+    for _ in range(150):
+        _, r, _, _ = plain.step(a)
+        _, r_rest, _, _ = rest.step(a)
+        c, t = rest._clip, rest._time
+        _, _, end = rest._hold
+        w = np.clip((t - end[c]) / (rest._rest_end[c] - end[c]), 0.0, 1.0)
+        wrist = np.array([rest._batch.get_data(i).site_xpos[rest.model.site(f"{rest.library.hands[c[i]]}_wrist").id]
+                          for i in range(8)])
+        d2 = ((wrist - rest._rest_wrist[c]) ** 2).sum(axis=1)
+        expected = w * R_PT_MAX * np.exp(-d2 / 0.1 ** 2)
+        keep = rest._steps > 0
+        np.testing.assert_allclose((r_rest - r).numpy()[keep], expected[keep], atol=1e-5)
+        seen += int((w[keep] > 0).sum())
+    assert seen > 0  # some steps were after a hold

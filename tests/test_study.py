@@ -201,6 +201,18 @@ def test_simulated_study_analyze_and_report(stimuli, tmp_path, capsys):
                                                                         ("naturalness", "gt_nn", "ik")}
     for name in ("participant_means.csv", "tests.csv", "views.csv", "study.md", "study_results.png", "study_views.png"):
         assert (tmp_path / "an" / name).is_file()
+    # the report's study pages: two tables and the two figures
+    import io as _io
+
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    from pointing_task.evaluation.report import ReportError, _study_pages
+
+    with PdfPages(_io.BytesIO()) as pdf:
+        _study_pages(pdf, tmp_path / "an")
+        assert pdf.get_pagecount() == 4
+        with pytest.raises(ReportError, match="not a study analysis folder"):
+            _study_pages(pdf, tmp_path)
     assert main(["study", "analyze", str(tmp_path / "missing.sqlite"), "--out", str(tmp_path / "x")]) == 2
     assert "no study database" in capsys.readouterr().err
 
