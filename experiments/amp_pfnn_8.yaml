@@ -6,6 +6,7 @@ validate_every: 50          # keep the iteration whose gestures point and retrac
 clusters: 8
 env:
   goal_gate: ramp          # ours: r_G ramped in over the clip's raise, paid in the hold, not after (docs/learner.md)
+  rest_sigma_m: 0.1        # ours: after the hold, reward the wrist back at rest (docs/learner.md)
   phase_input: true
 algorithm:
   amp_cfg:

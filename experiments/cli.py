@@ -406,7 +406,6 @@ def main(argv: list[str] | None = None) -> int:
     from pointing_task.config import TargetError
     from pointing_task.evaluation.render import RenderError
     from pointing_task.evaluation.report import ReportError
-    from experiments.study_cli import StudyCommandError
     from pointing_task.study.analysis import StudyAnalysisError
     from pointing_task.study.stimuli import StimuliError
 
@@ -417,7 +416,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.func(args)
     except (CommandError, ExperimentError, TaskError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError,
-            StudyCommandError, StudyAnalysisError, StimuliError, FileExistsError, FileNotFoundError) as e:
+            StudyAnalysisError, StimuliError, FileExistsError, FileNotFoundError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     return 0

@@ -14,26 +14,17 @@ import secrets
 import sys
 from pathlib import Path
 
+from experiments.cli import CommandError, _progress
+
 DEFAULT_STIMULI = "study_stimuli"
 ADMIN_ENV = "POINTING_STUDY_ADMIN_TOKEN"
-
-
-class StudyCommandError(Exception):
-    """A user-facing failure of a study command."""
-
-
-def _progress(label: str):
-    def report(done: int, total: int) -> None:
-        if done == total or done % max(1, total // 10) == 0:
-            print(f"{label}: {done}/{total}", file=sys.stderr, flush=True)
-    return report
 
 
 def cmd_export(args: argparse.Namespace) -> None:
     from pointing_task.study.stimuli import export_stimuli
 
     if args.targets < 1:
-        raise StudyCommandError(f"--targets must be ≥ 1, got {args.targets}")
+        raise CommandError(f"--targets must be ≥ 1, got {args.targets}")
     manifest = export_stimuli(args.systems, args.out, num_targets=args.targets, seed=args.seed,
                               progress=lambda m: print(m, file=sys.stderr, flush=True))
     print(f"wrote {len(manifest['systems'])} systems × {manifest['num_targets']} stimuli to {args.out}")
@@ -47,7 +38,7 @@ def _app(args: argparse.Namespace, admin_token: str):
                           naturalness_samples=args.naturalness_samples, referential_samples=args.referential_samples,
                           seed=args.seed)
     except ValueError as e:
-        raise StudyCommandError(str(e)) from e
+        raise CommandError(str(e)) from e
 
 
 def cmd_serve(args: argparse.Namespace) -> None:
@@ -71,7 +62,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     from pointing_task.study.simulate import simulate_participants
 
     if args.participants < 1:
-        raise StudyCommandError(f"--participants must be ≥ 1, got {args.participants}")
+        raise CommandError(f"--participants must be ≥ 1, got {args.participants}")
     with TestClient(_app(args, secrets.token_urlsafe(18))) as client:
         ids = simulate_participants(client, args.participants, seed=args.seed,
                                     progress=_progress("simulated participants"))
