@@ -1,6 +1,6 @@
 # AMP base (paper §AMP base): MLP discriminator, phase input to the policy, one policy for all targets.
 name: amp_base
-iterations: 1300            # per policy: ~5.3 M samples, ~9 min on 2 cores (docs/learner.md)
+iterations: 900             # per policy: ~3.7 M samples, ~7 min on 2 cores (docs/learner.md)
 validate_every: 50          # keep the iteration whose gestures point and retract best (experiments/validation.py)
 clusters: 1
 env:

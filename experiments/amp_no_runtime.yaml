@@ -1,6 +1,6 @@
 # AMP base without the run-time (phase) input: the paper's ablation "AMP base no runtime".
 name: amp_no_runtime
-iterations: 1300            # per policy: ~5.3 M samples, ~9 min on 2 cores (docs/learner.md)
+iterations: 900             # per policy: ~3.7 M samples, ~7 min on 2 cores (docs/learner.md)
 validate_every: 50          # keep the iteration whose gestures point and retract best (experiments/validation.py)
 clusters: 1
 env:

@@ -1,7 +1,7 @@
 # AMP-pfnn (paper §AMP-pfnn): phase-functioned discriminator, phase input, one policy per target
 # cluster (8 cluster(s) of the MeanShift partition); at test time the nearest training target's cluster.
 name: amp_pfnn_8
-iterations: 1300            # per policy: ~5.3 M samples, ~9 min on 2 cores (docs/learner.md)
+iterations: 900             # per policy: ~3.7 M samples, ~7 min on 2 cores (docs/learner.md)
 validate_every: 50          # keep the iteration whose gestures point and retract best (experiments/validation.py)
 clusters: 8
 env:
