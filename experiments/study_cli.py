@@ -51,7 +51,7 @@ def cmd_serve(args: argparse.Namespace) -> None:
               flush=True)
     app = _app(args, token)
     where = f"http://{'localhost' if args.host in ('127.0.0.1', 'localhost') else args.host}:{args.port}/"
-    print(f"study of {', '.join(args.systems or [])} on {where} (WebXR needs https or localhost); "
+    print(f"study of {', '.join(app.state.systems)} on {where} (WebXR needs https or localhost); "
           f"answers in {args.db}", flush=True)
     serve(app, host=args.host, port=args.port)
 

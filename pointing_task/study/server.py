@@ -112,6 +112,7 @@ def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: s
     app = FastAPI(title="pointing-amp perceptual study", version="1",
                   description=__doc__.split("\n\n", 1)[1] if __doc__ else None)
     app.state.store = store
+    app.state.systems = systems
 
     @app.exception_handler(AnswerError)
     async def answer_error(request: Request, exc: AnswerError):
