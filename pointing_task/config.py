@@ -90,6 +90,10 @@ class PointingEnvCfg:
     clip's hand is back at rest (``kernels.rest_weight``). Ours, not the paper's: with r_G paid only
     up to the hold, retraction is left to the discriminator alone, which teaches it slowly
     (docs/learner.md). 0 (default): off."""
+    rest_after_point: bool = False
+    """Scale the rest reward by the best r_pt of this episode's hold (÷ R_PT_MAX): retraction is paid
+    only after a point, so staying at rest is no shortcut (with it unscaled some clusters never learned
+    to raise; docs/learner.md)."""
     episode_margin_s: float = 0.5
     """Episode length = the clip's duration plus this margin, seconds."""
     random_start_fraction: float = 0.25

@@ -32,6 +32,7 @@ from motions.dataset import MANIFEST, load_dataset
 from motions.features import KEY_KEYPOINTS, amp_feature_size, quat_to_matrix
 from motions.humanoid import hinge_names
 from motions.library import MotionLibrary
+from motions.reward import R_PT_MAX
 from pointing_task import kernels
 from pointing_task.clusters import load_clusters
 from pointing_task.config import PointingEnvCfg, validate_targets
@@ -157,6 +158,7 @@ class PointingVecEnv(VecEnv):
         self._clip = np.zeros(n, dtype=np.int64)
         self._time = np.zeros(n, dtype=np.float64)
         self._targets = np.zeros((n, 3), dtype=np.float64)
+        self._hold_best = np.zeros(n, dtype=np.float64)  # best r_pt in this episode's hold so far
         self._amp = np.zeros((n, self.amp_dim), dtype=np.float32)
         self._all_rows = np.arange(n)
         self._phase_buf = np.zeros(n, dtype=np.float32)  # phase of the last observation (s_t of the next step)
@@ -245,6 +247,8 @@ class PointingVecEnv(VecEnv):
         self._time[ids] = times
         self._targets[ids] = targets
         self._steps[ids] = 0
+        # an episode that starts after the hold began starts from the clip, which pointed
+        self._hold_best[ids] = np.where(times > self._hold[1][clip_ids], R_PT_MAX, 0.0)
         self._limit[ids] = np.maximum(1, np.ceil(
             (lib.clip_duration[clip_ids] + self.cfg.episode_margin_s - times) / self.step_dt - 1e-9)).astype(np.int64)
         self._amp_features(ids, self._amp)
@@ -296,7 +300,8 @@ class PointingVecEnv(VecEnv):
         self._stats = kernels.evaluate_step(
             self._site_xpos, self._qpos, self._qvel, self._batch.warning, _BAD_WARNINGS, self._targets, self._clip, self._clip_right,
             self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
-            self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
+            self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.rest_after_point, self._hold_best,
+            cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"])
         blown = o["blown"]
         if self._stats[1]:  # keep NaNs and garbage out of the observations; the caller resets the env

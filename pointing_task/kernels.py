@@ -58,7 +58,7 @@ def rest_weight(t, hold_end, end) -> float:
 @numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
-                  max_speed, free_root, fall_height,
+                  rest_after_point, hold_best, max_speed, free_root, fall_height,
                   goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -89,8 +89,12 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         weight = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
         active[i] = weight > 0.0
         goal[i] = weight * r_pt_of_angle(ang) if (active[i] and not blown[i]) else 0.0
+        if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:
+            hold_best[i] = max(hold_best[i], r_pt_of_angle(ang))
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
             rw = rest_weight(time[i], hold_end[c], rest_end[c])
+            if rest_after_point:  # only as much as the hold pointed (no reward for never raising)
+                rw *= hold_best[i] / R_PT_MAX
             if rw > 0.0:
                 d2 = 0.0
                 for a in range(3):

@@ -352,3 +352,28 @@ def test_rest_reward_after_the_hold_by_hand():
         np.testing.assert_allclose((r_rest - r).numpy()[keep], expected[keep], atol=1e-5)
         seen += int((w[keep] > 0).sum())
     assert seen > 0  # some steps were after a hold
+
+
+def test_rest_after_point_pays_as_much_as_the_hold_pointed():
+    cfg = dict(goal_gate="ramp", rest_sigma_m=0.1, random_start_fraction=0.0, nthread=1)
+    plain = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0, nthread=1)
+    rest = make_vec_env("Pointing-All-v0", 8, seed=0, rest_after_point=True, **cfg)
+    a = torch.zeros(8, plain.num_actions)
+    best = np.zeros(8)  # by hand: the best r_pt of the hold so far (in the hold, the ramp's r_G is r_pt)
+    checked = 0
+    for _ in range(150):
+        _, r, _, _ = plain.step(a)
+        _, r_rest, _, _ = rest.step(a)
+        c, t = rest._clip, rest._time
+        _, start, end = rest._hold
+        keep = rest._steps > 0  # (an env reset in this step starts afresh: its reward was its old episode's)
+        in_hold = (t >= start[c]) & (t <= end[c])
+        best = np.where(keep, np.where(in_hold, np.maximum(best, r.numpy()), best), rest._hold_best)
+        np.testing.assert_allclose(rest._hold_best, best, atol=1e-6)
+        w = np.clip((t - end[c]) / (rest._rest_end[c] - end[c]), 0.0, 1.0) * best / R_PT_MAX
+        wrist = np.array([rest._batch.get_data(i).site_xpos[rest.model.site(f"{rest.library.hands[c[i]]}_wrist").id]
+                          for i in range(8)])
+        expected = w * R_PT_MAX * np.exp(-((wrist - rest._rest_wrist[c]) ** 2).sum(axis=1) / 0.1 ** 2)
+        np.testing.assert_allclose((r_rest - r).numpy()[keep], expected[keep], atol=1e-5)
+        checked += int((w[keep] > 0).sum())
+    assert checked > 0
