@@ -10,6 +10,7 @@ checkpoint. Collection runs on one torch thread, the update on ``update_threads`
 from __future__ import annotations
 
 import copy
+import functools
 import io
 import json
 import shutil
@@ -26,7 +27,10 @@ from experiments.config import ExperimentError, task_ids, train_cfg
 from experiments.validation import PolicyValidator
 
 
+@functools.lru_cache(maxsize=1)
 def _commit() -> str:
+    """HEAD when this process first asks (before its first training): the code it loaded, even if a
+    commit is made while it trains."""
     try:
         return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
                               cwd=Path(__file__).parent).stdout.strip()
@@ -144,6 +148,7 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
     if resume:
         runner.load(str(latest_checkpoint(run)))
     total = exp["iterations"]
+    commit = _commit()
     first = runner.current_learning_iteration + 1 if resume else 0
     validator = PolicyValidator(task_id, exp, exp["validation_targets"]) if exp["validate_every"] else None
     kept: dict = {}
@@ -179,7 +184,7 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
     if not kept:  # no validation: the last iteration
         save_policy(runner, run / POLICY_FILE)
     facts = {"task": task_id, "iterations": runner.current_learning_iteration + 1, "seconds": seconds,
-             "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": _commit(),
+             "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": commit,
              "kept_iteration": kept.get("iteration", runner.current_learning_iteration), "kept": kept,
              "validations": validations}
     (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
