@@ -47,6 +47,30 @@ def test_resample_keeps_duration_and_interpolates():
     np.testing.assert_allclose(out[:, 0, 0], [0, 0.5, 1, 1.5, 2])
 
 
+def test_motion_records_share_one_keypoint_order():
+    from motions.humanoid import keypoint_names
+    from pointing_task.evaluation.systems import Motion
+    from pointing_task.study.stimuli import motion_record
+
+    names = keypoint_names("full_body")
+    kp = np.random.default_rng(0).normal(size=(3, len(names), 3))
+    shuffled = np.random.default_rng(1).permutation(len(names))
+    m = Motion(kp[:, shuffled], tuple(names[i] for i in shuffled), 30.0, "right")
+    rec = motion_record(m, names)  # back in the canonical order
+    np.testing.assert_allclose(np.asarray(rec["keypoints_mm"]) / 1000, kp, atol=5e-4)
+    with pytest.raises(ValueError, match="no keypoints"):
+        motion_record(Motion(kp[:, :5], tuple(names[:5]), 30.0, "right"), names)
+    # an upper-body motion (no legs) with a full-body qpos: the legs come from forward kinematics
+    from motions.dataset import load_dataset
+
+    clip = load_dataset().split("train")[0]
+    full = Motion.from_clip(clip)
+    upper = [i for i, n in enumerate(full.keypoint_names) if not n.endswith(("hip", "knee", "ankle", "toe"))]
+    part = Motion(full.keypoints[:, upper], tuple(full.keypoint_names[i] for i in upper), full.fps, full.hand, full.qpos)
+    a, b = motion_record(part, names, fps=full.fps), motion_record(full, names, fps=full.fps)
+    assert np.abs(np.asarray(a["keypoints_mm"]) - np.asarray(b["keypoints_mm"])).max() <= 2  # mm
+
+
 def test_stimuli_folder_round_trips(stimuli):
     manifest = load_manifest(stimuli, ["gt_nn"])
     assert manifest["systems"] == list(SYSTEMS) and manifest["num_targets"] == 16
@@ -215,6 +239,17 @@ def test_simulated_study_analyze_and_report(stimuli, tmp_path, capsys):
             _study_pages(pdf, tmp_path)
     assert main(["study", "analyze", str(tmp_path / "missing.sqlite"), "--out", str(tmp_path / "x")]) == 2
     assert "no study database" in capsys.readouterr().err
+
+
+def test_apex_frame_by_hand():
+    from pointing_task.study.simulate import apex_frame
+
+    # 10 fps: rest 0–4, raise 5–6, hold 7–14, retract 15–16, rest 17–19. Central-difference speeds are
+    # fast at 6, 7 (1 m/s) and 14 (2 m/s); still = no fast frame within ±1 (0.15 s) → hold frames 9–12;
+    # the middle (rounded down) is 10
+    z = np.r_[np.zeros(5), 0.3, 0.6, np.full(8, 0.8), 0.4, 0.1, np.zeros(3)]
+    wrist = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=1)
+    assert apex_frame(wrist, 10.0) == 10
 
 
 def test_apex_ray_of_a_gesture_points_at_its_target(stimuli):

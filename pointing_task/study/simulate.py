@@ -3,8 +3,7 @@ pipeline and the analysis; their answers are not human data and must never be re
 
 Each simulated participant sees only what the page shows: the stimulus keypoints, the balls and
 the view. Choice (stage 2): the ray from the pointing wrist along the forearm at the gesture's apex
-(the still frame where the wrist is farthest from where it started; with no still frame, the frame
-of largest displacement), perceived with the evaluation's observer noise from the trial's eye
+(:func:`apex_frame`: the middle of the longest still stretch with the hand raised), perceived with the evaluation's observer noise from the trial's eye
 position (:func:`pointing_task.evaluation.referential.perceive`), and the ball closest in angle.
 Rating (stage 1): round(3 + bias + 0.8·[hand returns within 10 cm of its start] − 0.8·[peak wrist
 speed > 2.5 m/s] + N(0, 0.6)), clipped to 1–5; bias ~ N(0, 0.4) per participant.
@@ -23,12 +22,24 @@ RETRACT_M = 0.10
 FAST_MPS = 2.5
 
 
+def apex_frame(wrist: np.ndarray, fps: float) -> int:
+    """The middle of the longest still run among the frames where the wrist is more than half its
+    largest excursion from its start (the hold, as a viewer reads it); the frame of largest
+    excursion when none is still."""
+    away = np.linalg.norm(wrist - wrist[0], axis=1)
+    candidate = still_frames(wrist, fps) & (away > 0.5 * away.max())
+    if not candidate.any():
+        return int(np.argmax(away))
+    edges = np.flatnonzero(np.diff(np.r_[0, candidate.astype(int), 0]))  # run starts and ends, alternating
+    starts, ends = edges[::2], edges[1::2]
+    k = int(np.argmax(ends - starts))
+    return int((starts[k] + ends[k] - 1) // 2)
+
+
 def apex_ray(keypoints: np.ndarray, names: list[str], hand: str, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """(origin, unit direction) of the forearm ray at the gesture's apex, without knowing the target."""
     elbow, wrist = keypoints[:, names.index(f"{hand}_elbow")], keypoints[:, names.index(f"{hand}_wrist")]
-    away = np.linalg.norm(wrist - wrist[0], axis=1)
-    still = still_frames(wrist, fps)
-    frame = int(np.argmax(np.where(still, away, -1.0))) if still.any() else int(np.argmax(away))
+    frame = apex_frame(wrist, fps)
     d = wrist[frame] - elbow[frame]
     return wrist[frame], d / np.linalg.norm(d)
 

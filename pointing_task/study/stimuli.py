@@ -25,6 +25,8 @@ import numpy as np
 
 from motions.clip import replace_folder
 from motions.dataset import DEFAULT_DATASET, load_dataset
+from motions.humanoid import keypoint_names
+from motions.kinematics import full_body_kinematics
 from pointing_task.evaluation.accuracy import cylinder_ranges
 from pointing_task.evaluation.referential import CONDITIONS, observer_eye, sample_trials
 from pointing_task.evaluation.systems import Motion, load_system
@@ -59,9 +61,18 @@ def resample(keypoints: np.ndarray, fps: float, new_fps: float) -> np.ndarray:
     return out.reshape(frames, *keypoints.shape[1:])
 
 
-def motion_record(motion: Motion, fps: float = EXPORT_FPS) -> dict:
-    """The JSON record of one gesture (keypoints in integer millimetres at ``fps``)."""
-    kp = resample(np.asarray(motion.keypoints, dtype=np.float64), motion.fps, fps)
+def motion_record(motion: Motion, names: Sequence[str], fps: float = EXPORT_FPS) -> dict:
+    """The JSON record of one gesture: keypoints in the order ``names`` (systems order them
+    differently), integer millimetres, at ``fps``."""
+    keypoints, have = np.asarray(motion.keypoints, dtype=np.float64), list(motion.keypoint_names)
+    if any(n not in have for n in names) and motion.qpos is not None:
+        # upper-body policies report the arm and trunk only: the legs come from the full-body qpos
+        fk = full_body_kinematics()
+        keypoints, have = fk.keypoints(np.asarray(motion.qpos)), list(fk.keypoint_names)
+    missing = [n for n in names if n not in have]
+    if missing:
+        raise StimuliError(f"the motion has no keypoints {missing} (and no qpos to compute them)")
+    kp = resample(keypoints[:, [have.index(n) for n in names]], motion.fps, fps)
     return {"fps": fps, "hand": motion.hand, "frames": int(len(kp)),
             "keypoints_mm": np.rint(kp * 1000.0).astype(int).tolist()}
 
@@ -102,13 +113,12 @@ def export_stimuli(systems: Sequence[str], out: str | os.PathLike, num_targets: 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
     try:
-        about, accuracy, names = {}, {}, None
+        about, accuracy, names = {}, {}, keypoint_names("full_body")  # one order for every system
         for system in built:
             motions = system.generate(targets)
-            names = names or motions[0].keypoint_names
             (tmp / system.name).mkdir()
             for i, m in enumerate(motions):
-                (tmp / system.name / f"{i:03d}.json").write_text(json.dumps(motion_record(m, fps),
+                (tmp / system.name / f"{i:03d}.json").write_text(json.dumps(motion_record(m, names, fps),
                                                                             separators=(",", ":")))
             accuracy[system.name] = [round(m.accuracy(t).r_pt, 4) for m, t in zip(motions, targets)]
             about[system.name] = {"kind": system.kind, **system.describe()}
