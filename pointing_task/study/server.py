@@ -66,9 +66,16 @@ def bearer(authorization: str | None) -> str | None:
     return None
 
 
+SIDE_STEP_BACK_M = (-0.35, 0.10)
+"""Side by side, the page's eye is this far behind (x) and further out (|y|) than the evaluation's
+observer (0, ∓0.45, 1.6): at the shoulder, but with the pointing arm in view instead of filling it."""
+
+
 def trial_view(view: str, hand: str) -> dict:
     """Where the participant's eyes are and what they look at (world metres)."""
     eye = view_eye(view, hand)
+    if view == "side_by_side":
+        eye = [eye[0] + SIDE_STEP_BACK_M[0], float(eye[1] + np.sign(eye[1]) * SIDE_STEP_BACK_M[1]), eye[2]]
     look = LOOK_AT_ACROSS if view == "across" else [SIDE_LOOK_DISTANCE_M, eye[1], eye[2] - 0.2]
     return {"condition": view, "eye": eye, "look_at": look}
 

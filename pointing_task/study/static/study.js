@@ -142,12 +142,9 @@ function applyView() {
     rig.position.set(0, 0, 0);
     rig.rotation.set(0, 0, 0);
     camera.position.copy(eye);
-    // stage 2: start looking between the character and the balls (the balls can be far to the side)
-    const toward = new THREE.Vector3().subVectors(look, eye).normalize().multiplyScalar(1.5);
-    if (trial && trial.balls) {
-      for (const b of trial.balls) toward.addScaledVector(w2t(b).sub(eye).normalize(), 1 / trial.balls.length);
-    }
-    lookToward(toward);
+    // start looking where the view says (the character across, ahead side by side); the balls can be
+    // far to the side, and the participant turns to them (drag, arrow keys; in VR the head)
+    lookToward(new THREE.Vector3().subVectors(look, eye));
   }
   // the rating tiles: a row 0.9 m in front of the eyes, below the line of sight
   const fwd = new THREE.Vector3().subVectors(look, eye).setY(0).normalize();
