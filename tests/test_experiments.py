@@ -151,5 +151,6 @@ def test_main_job_loads_the_shipped_policies_and_reports(tmp_path):
     metrics = json.loads((tmp_path / "eval" / "metrics.json").read_text())
     assert list(metrics["systems"]) == ["gt_nn", "ik", "amp_pfnn_8", "moglow"]
     about = metrics["systems"]["amp_pfnn_8"]["about"]
-    assert len(about["policies"]) == 8 and all(f["iterations"] == 650 for f in about["policies"].values())
+    shipped_recipe = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_pfnn_8.yaml")["iterations"]
+    assert len(about["policies"]) == 8 and all(f["iterations"] == shipped_recipe for f in about["policies"].values())
     assert (tmp_path / "report.pdf").stat().st_size > 10_000
