@@ -330,6 +330,12 @@ def test_ampppo_runs_on_the_pointing_env(discriminator):
     assert runner.alg.replay.size == 128 and torch.isfinite(runner.alg.replay.pairs[:128]).all()
 
 
+def clip_hand_wrists(env) -> np.ndarray:
+    """(N, 3) world position of each env's clip-hand wrist, read from MuJoCo's data."""
+    return np.array([env._batch.get_data(i).site_xpos[env.model.site(f"{env.library.hands[env._clip[i]]}_wrist").id]
+                     for i in range(env.num_envs)])
+
+
 def test_rest_reward_after_the_hold_by_hand():
     # rest weight by hand: hold ends 3.0 s, clip rests at 4.0 s: t = 2.5 → 0, 3.5 → 0.5, 4.5 → 1
     for t, w in ((2.5, 0.0), (3.5, 0.5), (4.5, 1.0)):
@@ -344,8 +350,7 @@ def test_rest_reward_after_the_hold_by_hand():
         c, t = rest._clip, rest._time
         _, _, end = rest._hold
         w = np.clip((t - end[c]) / (rest._rest_end[c] - end[c]), 0.0, 1.0)
-        wrist = np.array([rest._batch.get_data(i).site_xpos[rest.model.site(f"{rest.library.hands[c[i]]}_wrist").id]
-                          for i in range(8)])
+        wrist = clip_hand_wrists(rest)
         d2 = ((wrist - rest._rest_wrist[c]) ** 2).sum(axis=1)
         expected = w * R_PT_MAX * np.exp(-d2 / 0.1 ** 2)
         keep = rest._steps > 0
@@ -371,8 +376,7 @@ def test_rest_after_point_pays_as_much_as_the_hold_pointed():
         best = np.where(keep, np.where(in_hold, np.maximum(best, r.numpy()), best), rest._hold_best)
         np.testing.assert_allclose(rest._hold_best, best, atol=1e-6)
         w = np.clip((t - end[c]) / (rest._rest_end[c] - end[c]), 0.0, 1.0) * best / R_PT_MAX
-        wrist = np.array([rest._batch.get_data(i).site_xpos[rest.model.site(f"{rest.library.hands[c[i]]}_wrist").id]
-                          for i in range(8)])
+        wrist = clip_hand_wrists(rest)
         expected = w * R_PT_MAX * np.exp(-((wrist - rest._rest_wrist[c]) ** 2).sum(axis=1) / 0.1 ** 2)
         np.testing.assert_allclose((r_rest - r).numpy()[keep], expected[keep], atol=1e-5)
         checked += int((w[keep] > 0).sum())
