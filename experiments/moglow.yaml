@@ -2,13 +2,14 @@
 # width 128, τ = 10 past poses, 0.5 s control look-ahead, data dropout 0.6; 20 fps, 6 s windows, 0.5 s step.
 name: moglow
 model: moglow
-steps: 1500
+steps: 1000                 # ~7 min on 2 cores; the synthesised accuracy still rises at 1000 (docs/moglow.md)
 batch_size: 32
 learning_rate: 1.0e-3
 warmup_steps: 200
 min_learning_rate: 1.0e-4
 validate_every: 100
-patience: 4                 # the small data overfits within a few hundred steps (docs/moglow.md)
+patience: 0                 # no early stopping: the NLL overfits after step 300, the samples keep improving
+select_by: val_r_pt         # keep the step whose synthesised test gestures point best (docs/moglow.md)
 temperature: 1.0
 moglow:
   flow_steps: 8

@@ -1,16 +1,17 @@
 experiment:
   name: moglow
   model: moglow
-  steps: 500
+  steps: 1000
   batch_size: 32
   seed: 0
   learning_rate: 0.001
   warmup_steps: 200
   min_learning_rate: 0.0001
   validate_every: 100
-  patience: 4
-  threads: 1
+  patience: 0
+  threads: 2
   temperature: 1.0
+  select_by: val_r_pt
   moglow:
     flow_steps: 8
     hidden: 128
