@@ -13,15 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-RETRACT_M = 0.10
-"""A gesture is retracted when the pointing wrist ends within this distance of where it started."""
-
+from pointing_task.evaluation.accuracy import retracted
 
 def gesture_scores(motions, targets: np.ndarray) -> dict:
     """Accuracy and structure of gestures at their targets (the evaluation's accuracy)."""
     acc = [m.accuracy(t) for m, t in zip(motions, targets)]
     r = np.array([a.r_pt for a in acc])
-    back = np.array([np.linalg.norm(m.pointing_arm()[1][-1] - m.pointing_arm()[1][0]) < RETRACT_M for m in motions])
+    back = np.array([retracted(m.pointing_arm()[1]) for m in motions])
     angles = np.array([a.angle_deg for a in acc])
     return {"mean_r_pt": float(r.mean()), "mean_angle_deg": float(angles.mean()),
             "median_angle_deg": float(np.median(angles)), "held_fraction": float(np.mean([a.held for a in acc])),

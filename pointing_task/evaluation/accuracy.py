@@ -26,6 +26,8 @@ from motions.reward import pointing_reward, reward_to_angle_deg
 
 SPEED_LIMIT_MPS = 0.5
 WINDOW_S = 0.15
+RETRACTED_M = 0.10
+"""A gesture is retracted when the pointing wrist ends within this distance of where it started (every clip is)."""
 GRID_CENTRE = np.array([0.0, 0.0, 1.40])
 """Centre of the spherical grid: on the pelvis axis at shoulder height, metres."""
 
@@ -75,6 +77,11 @@ def pointing_accuracy(elbow: np.ndarray, wrist: np.ndarray, target: np.ndarray, 
     frame = int(np.flatnonzero(still)[np.argmax(reward[still])])
     r = float(reward[frame])
     return Accuracy(r, float(reward_to_angle_deg(r)), frame, True)
+
+
+def retracted(wrist: np.ndarray) -> bool:
+    """(T, 3) pointing-wrist trajectory → whether it ends within RETRACTED_M of its start."""
+    return bool(np.linalg.norm(wrist[-1] - wrist[0]) < RETRACTED_M)
 
 
 def polar(points: np.ndarray, centre: np.ndarray = GRID_CENTRE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -99,8 +99,7 @@ def pairwise_tests(means: pd.DataFrame, measure: str, systems: list[str], alpha:
     wide = means.pivot(index="participant_id", columns="system", values=measure)
     rows = []
     for a, b in itertools.combinations(systems, 2):
-        stat, p, n = signed_rank(wide.get(a, pd.Series(dtype=float)), wide.get(b, pd.Series(dtype=float))) \
-            if a in wide and b in wide else (float("nan"), 1.0, 0)
+        stat, p, n = signed_rank(wide[a], wide[b]) if a in wide and b in wide else (float("nan"), 1.0, 0)
         rows.append({"measure": measure, "a": a, "b": b, "n": n, "mean_a": float(wide[a].mean()) if a in wide else np.nan,
                      "mean_b": float(wide[b].mean()) if b in wide else np.nan, "W": stat, "p": p})
     table = pd.DataFrame(rows)

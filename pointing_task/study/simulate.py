@@ -15,10 +15,9 @@ from typing import Callable
 
 import numpy as np
 
-from pointing_task.evaluation.accuracy import still_frames, wrist_speed
+from pointing_task.evaluation.accuracy import retracted, still_frames, wrist_speed
 from pointing_task.evaluation.referential import choose, perceive
 
-RETRACT_M = 0.10
 FAST_MPS = 2.5
 
 
@@ -48,9 +47,9 @@ def simulated_rating(keypoints: np.ndarray, names: list[str], hand: str, fps: fl
                      rng: np.random.Generator) -> int:
     """The documented rating rule (module docstring)."""
     wrist = keypoints[:, names.index(f"{hand}_wrist")]
-    retracted = np.linalg.norm(wrist[-1] - wrist[0]) < RETRACT_M
+    back = retracted(wrist)
     fast = wrist_speed(wrist, fps).max() > FAST_MPS
-    score = 3.0 + bias + 0.8 * retracted - 0.8 * fast + rng.normal(0.0, 0.6)
+    score = 3.0 + bias + 0.8 * back - 0.8 * fast + rng.normal(0.0, 0.6)
     return int(np.clip(np.rint(score), 1, 5))
 
 
