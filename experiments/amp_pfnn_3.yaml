@@ -7,6 +7,7 @@ clusters: 3
 env:
   goal_gate: ramp          # ours: r_G ramped in over the clip's raise, paid in the hold, not after (docs/learner.md)
   rest_sigma_m: 0.1        # ours: after the hold, reward the wrist back at rest (docs/learner.md)
+  rest_after_point: true   # ours: that rest reward scaled by how well the hold pointed (docs/learner.md)
   phase_input: true
 algorithm:
   amp_cfg:
