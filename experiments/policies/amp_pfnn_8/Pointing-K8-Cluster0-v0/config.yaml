@@ -7,6 +7,7 @@ experiment:
   env:
     goal_gate: ramp
     rest_sigma_m: 0.1
+    rest_after_point: true
     phase_input: true
   runner:
     num_steps_per_env: 16
@@ -104,6 +105,7 @@ env_cfg:
   aim_input: true
   goal_gate: ramp
   rest_sigma_m: 0.1
+  rest_after_point: true
   episode_margin_s: 0.5
   random_start_fraction: 0.25
   fall_height_m: 0.6
