@@ -4,9 +4,9 @@ iterations: 900             # per policy: ~3.7 M samples, ~7 min on 2 cores (doc
 validate_every: 50          # keep the iteration whose gestures point and retract best (experiments/validation.py)
 clusters: 1
 env:
-  goal_gate: ramp          # ours: r_G ramped in over the clip's raise, paid in the hold, not after (docs/learner.md)
-  rest_sigma_m: 0.1        # ours: after the hold, reward the wrist back at rest (docs/learner.md)
-  rest_after_point: true   # ours: that rest reward scaled by how well the hold pointed (docs/learner.md)
+  # the paper's r_G at every step: without the phase the policy has no clock, so a reward gated on the
+  # clip's time is not a function of what it sees (with ramp + rest it never left rest: docs/learner.md)
+  goal_gate: none
   phase_input: false
 algorithm:
   amp_cfg:
