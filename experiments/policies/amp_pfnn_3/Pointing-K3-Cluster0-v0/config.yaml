@@ -2,9 +2,12 @@ experiment:
   name: amp_pfnn_3
   clusters: 3
   num_envs: 256
-  iterations: 650
+  iterations: 900
   seed: 0
   env:
+    goal_gate: ramp
+    rest_sigma_m: 0.1
+    rest_after_point: true
     phase_input: true
   runner:
     num_steps_per_env: 16
@@ -44,6 +47,8 @@ experiment:
     activation: elu
     obs_normalization: true
   update_threads: 2
+  validate_every: 50
+  validation_targets: 64
 task: Pointing-K3-Cluster0-v0
 train_cfg:
   num_steps_per_env: 16
@@ -98,7 +103,9 @@ env_cfg:
   phase_input: true
   hand_input: true
   aim_input: true
-  goal_gate: none
+  goal_gate: ramp
+  rest_sigma_m: 0.1
+  rest_after_point: true
   episode_margin_s: 0.5
   random_start_fraction: 0.25
   fall_height_m: 0.6
