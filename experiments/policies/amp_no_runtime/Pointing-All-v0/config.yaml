@@ -2,9 +2,10 @@ experiment:
   name: amp_no_runtime
   clusters: 1
   num_envs: 256
-  iterations: 650
+  iterations: 900
   seed: 0
   env:
+    goal_gate: none
     phase_input: false
   runner:
     num_steps_per_env: 16
@@ -44,6 +45,8 @@ experiment:
     activation: elu
     obs_normalization: true
   update_threads: 2
+  validate_every: 50
+  validation_targets: 64
 task: Pointing-All-v0
 train_cfg:
   num_steps_per_env: 16
@@ -99,6 +102,8 @@ env_cfg:
   hand_input: true
   aim_input: true
   goal_gate: none
+  rest_sigma_m: 0.0
+  rest_after_point: false
   episode_margin_s: 0.5
   random_start_fraction: 0.25
   fall_height_m: 0.6
