@@ -205,7 +205,7 @@ def cmd_point(args: argparse.Namespace) -> None:
     for path, suffixes in ((args.out, (".npz",)), (args.video, (".mp4", ".gif"))):
         if path and Path(path).suffix.lower() not in suffixes:
             raise CommandError(f"{path}: must end in {' or '.join(suffixes)}")
-    target = validate_targets(np.array([args.target], dtype=np.float64))[0]
+    target = validate_targets(np.array([[args.x, args.y, args.z]], dtype=np.float64))[0]
     if args.policy_run and not args.system.startswith("amp_"):
         raise CommandError(f"--policy-run is for the trained systems (amp_*), not {args.system!r}")
     motion = load_system(args.system, **({"run": args.policy_run} if args.policy_run else {})).generate(target[None])[0]
@@ -326,7 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_main)
 
     p = sub.add_parser("point", help="a gesture for one target: keypoints/qpos (.npz), optionally a video")
-    p.add_argument("target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="world metres")
+    for axis in "xyz":  # three positionals: argparse 3.11 cannot print help for a positional tuple metavar
+        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"target {axis}, world metres")
     p.add_argument("--system", default="amp_pfnn_8", help="system name (default amp_pfnn_8, the shipped policies)")
     p.add_argument("--out", help="write keypoints, qpos and the accuracy to this .npz")
     p.add_argument("--video", help="also render an .mp4 or .gif")

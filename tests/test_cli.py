@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 FIXTURE = Path(__file__).parent / "fixtures" / "point_right_cmu.bvh"
 
 
@@ -53,3 +55,26 @@ def test_bad_input_gives_one_line_and_status_2(tmp_path):
     r = pointing("data", "synth", "--out", tmp_path / "keep")
     assert r.returncode == 2 and (tmp_path / "keep" / "precious.txt").read_text() == "x"
     assert not (tmp_path / "f.pdf").exists()
+
+
+def test_every_command_prints_its_help(capsys):
+    """`pointing <command> [<sub>] --help` works for every command (a positional with a tuple metavar
+    crashed argparse's help on Python 3.11)."""
+    import argparse
+
+    from experiments.cli import build_parser
+
+    def commands(parser, prefix):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    yield prefix + [name]
+                    yield from commands(sub, prefix + [name])
+
+    found = list(commands(build_parser(), []))
+    assert ["point"] in found and ["study", "serve"] in found
+    for argv in found:
+        with pytest.raises(SystemExit) as exit_:
+            build_parser().parse_args(argv + ["--help"])
+        assert exit_.value.code == 0, argv
+        assert "usage: pointing " + " ".join(argv) in capsys.readouterr().out

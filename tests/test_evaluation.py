@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.stats import gaussian_kde
 
@@ -136,6 +137,8 @@ def test_eval_report_and_render_end_to_end(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["grid"]["points"] == 27 and set(metrics["systems"]) == {"gt_nn", "ik"}
     assert metrics["dataset"]["source"] == "synthetic"
+    assert metrics["systems"]["gt_nn"]["grid"]["retracted_fraction"] == 1.0  # every clip ends back at rest
+    assert pd.read_csv(out / "grid_gt_nn.csv")["retracted"].all()
     for name in ("grid_gt_nn.csv", "grid_ik.csv", "referential_ik.csv", "profiles.csv", "dataset_profiles.csv"):
         assert (out / name).is_file(), name
     from torch.utils.tensorboard import SummaryWriter
@@ -168,3 +171,13 @@ def test_eval_report_and_render_end_to_end(tmp_path):
         lines = r.stderr.strip().splitlines()
         assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("pointing: error:"), (args, r.stderr)
     assert not (tmp_path / "bad.mp4").exists() and not (tmp_path / "r.pdf").exists()
+
+
+def test_training_cells_of_the_report():
+    """The trained-policies table: AMP iterations, kept iterations and env steps; MoGlow steps and windows."""
+    from pointing_task.evaluation.report import _training_cells
+
+    amp = [{"iterations": 900, "kept_iteration": k, "samples": 3_686_400} for k in (149, 899, 449, 599)]
+    assert _training_cells(amp) == ["3600", "149–899", "14.7 M"]
+    assert _training_cells(amp[:2]) == ["1800", "149/899", "7.4 M"]
+    assert _training_cells([{"steps": 1000, "best_step": 900, "samples": 32_000}]) == ["1000", "900", "32 k windows"]

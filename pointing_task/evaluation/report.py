@@ -22,6 +22,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
 from motions.clip import atomic_write_bytes  # noqa: E402
+from pointing_task.evaluation.accuracy import RETRACTED_M  # noqa: E402
 from pointing_task.evaluation.run import METRICS  # noqa: E402
 
 A4 = (8.27, 11.69)
@@ -36,7 +37,9 @@ def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note:
     fig.text(0.06, 0.95, title, fontsize=14, weight="bold")
     ax = fig.add_axes([0.04, 0.25, 0.92, 0.65])
     ax.axis("off")
-    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center")
+    first = 0.17  # the system names (amp_no_runtime) need the widest column
+    widths = [first] + [(1.0 - first) / (len(header) - 1)] * (len(header) - 1)
+    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths)
     table.auto_set_font_size(False)
     table.set_fontsize(8)
     table.scale(1.0, 1.4)
@@ -138,6 +141,43 @@ def _study_pages(pdf, folder: Path) -> None:
             plt.close(fig)
 
 
+XZ_CELLS = 9
+"""Cells per axis of the x–z maps: the spherical grid's points fill every cell at 9 (≥ 2 each at 10 per
+axis; 12 leaves empty rows)."""
+
+
+def _xz_means(frame: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The mean of ``column`` over y in each x–z cell (NaN where a cell is empty), and the cell edges."""
+    bins = [np.linspace(frame.x.min(), frame.x.max(), XZ_CELLS + 1),
+            np.linspace(frame.z.min(), frame.z.max(), XZ_CELLS + 1)]
+    total, xe, ze = np.histogram2d(frame.x, frame.z, bins=bins, weights=frame[column])
+    count, _, _ = np.histogram2d(frame.x, frame.z, bins=bins)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return total / count, xe, ze
+
+
+def _training_cells(facts: list[dict]) -> list[str]:
+    """Iterations (MoGlow: steps), kept iterations and samples of a system's train.json facts."""
+    moglow = all("steps" in f for f in facts)
+    total = sum(f.get("steps" if moglow else "iterations", 0) for f in facts)
+    kept = [f.get("best_step" if moglow else "kept_iteration") for f in facts]
+    kept = [k for k in kept if k is not None]
+    if not kept:
+        kept_cell = "–"
+    elif len(kept) <= 3:
+        kept_cell = "/".join(str(k) for k in kept)
+    else:
+        kept_cell = f"{min(kept)}–{max(kept)}"
+    samples = sum(f.get("samples", 0) for f in facts)
+    samples_cell = f"{samples / 1e3:.0f} k windows" if moglow else f"{samples / 1e6:.1f} M"
+    return [str(total), kept_cell, samples_cell]
+
+
+def _fraction(value: float | None) -> str:
+    """A fraction for a table cell; "–" where an older metrics file lacks it."""
+    return "–" if value is None else f"{value:.2f}"
+
+
 def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | os.PathLike | None = None,
                  study: str | os.PathLike | None = None) -> Path:
     """Write the report PDF (atomically) from an evaluation folder (and a study analysis); return its path."""
@@ -153,17 +193,20 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
             s = metrics["systems"][name]
             ref = s["referential"]
             rows.append([name, f"{s['grid']['mean_r_pt']:.3f}", f"{s['grid']['mean_angle_deg']:.1f}",
-                         f"{s['grid']['held_fraction']:.2f}", f"{s['kde_correlation']['spearman_r']:+.3f}",
+                         f"{s['grid']['held_fraction']:.2f}", _fraction(s["grid"].get("retracted_fraction")),
+                         f"{s['kde_correlation']['spearman_r']:+.3f}",
                          f"{ref['across/forearm']['mean']:.2f}", f"{ref['side_by_side/forearm']['mean']:.2f}",
                          f"{s['naturalness']['frechet_distance']:.3f}", f"{s['naturalness']['speed_profile_r']:.2f}",
                          str(paper["grid_mean_accuracy"].get(name, "–"))])
         _table_page(pdf, "pointing-amp evaluation report",
-                    ["system", "grid r_pt", "angle °", "held", "Spearman", "ref. across", "ref. side",
+                    ["system", "grid r_pt", "angle °", "held", "back", "Spearman", "ref. across", "ref. side",
                      "Fréchet", "speed r", "paper r_pt"], rows,
                     f"Data: {ds['source']} ({ds['num_train']} training, {ds['num_test']} test clips). {ds['note']}\n"
                     f"Grid: {metrics['grid']['points']} points. KDE bandwidth (m): "
                     + ", ".join(f"{k} {v:.3f}" for k, v in metrics["kde_bandwidth_m"].items())
                     + " (paper: lateral {:.2f}, height {:.2f}, depth {:.2f}).".format(*paper["kde_bandwidth_m"])
+                    + "\nheld: a still frame exists; back: the pointing wrist ends within "
+                    f"{RETRACTED_M * 100:.0f} cm of its start (retracted, as in every clip)."
                     + f"\nReferential: {metrics['referential']['targets']} targets "
                     f"× {metrics['referential']['observers']} simulated observers, forearm ray. The paper's numbers "
                     "come from motion capture we do not have: they are reference points, not results on this data.")
@@ -174,25 +217,28 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
             if pol:
                 facts = list(pol.values())
                 commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
-                rows.append([name, str(len(facts)), str(sum(f.get("iterations", 0) for f in facts)),
-                             f"{sum(f.get('samples', 0) for f in facts) / 1e6:.1f}",
+                rows.append([name, str(len(facts)), *_training_cells(facts),
                              f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}",
                              commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
         if rows:
             _table_page(pdf, "Trained policies (how each physics system was made)",
-                        ["system", "policies", "iterations", "samples (M)", "train min", "commit"], rows,
+                        ["system", "policies", "iterations", "kept", "samples", "train min", "commit"], rows,
                         "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
+                        "kept: the iteration (MoGlow: step) each policy keeps, its best validation (a range over "
+                        "more than three policies). samples: env steps (AMP) or 6 s training windows drawn (MoGlow). "
                         "Wall-clock on the machine that trained them; commit: the first of the commits recorded (+ how many "
                         "more); see train.json beside each policy.")
 
         fig, ax = plt.subplots(figsize=(8.27, 5.5))
         ax.boxplot([grids[n]["r_pt"] for n in systems], tick_labels=systems, showfliers=True)
+        ax.tick_params(axis="x", labelrotation=25)
         for i, n in enumerate(systems, start=1):
             if n in paper["grid_mean_accuracy"]:
                 ax.plot(i, paper["grid_mean_accuracy"][n], "r*", ms=12, label="paper mean" if i == 1 else None)
         ax.axhline((np.e - 1) / np.e, color="grey", ls=":", lw=1)
         ax.set_ylabel("pointing accuracy r_pt (max (e−1)/e)")
-        ax.set_title("Accuracy over the 1000-point grid")
+        ax.set_title(f"Accuracy over the {metrics['grid']['points']}-point grid")
+        fig.tight_layout()
         pdf.savefig(fig)
         plt.close(fig)
 
@@ -214,15 +260,13 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
 
         fig, axes = plt.subplots(len(systems) + 1, 1, figsize=A4)
         axes = np.atleast_1d(axes)
-        for ax, (label, column, frame) in zip(axes, [("KDE density", "density", g)]
-                                              + [(f"{n} r_pt", "r_pt", grids[n]) for n in systems]):
-            bins = [np.linspace(frame.x.min(), frame.x.max(), 13), np.linspace(frame.z.min(), frame.z.max(), 13)]
-            total, xe, ze = np.histogram2d(frame.x, frame.z, bins=bins, weights=frame[column])
-            count, _, _ = np.histogram2d(frame.x, frame.z, bins=bins)
-            with np.errstate(invalid="ignore"):
-                mean = total / count  # the mean over y (and over the points in each x–z cell)
+        panels = [("KDE density", "density", g)] + [(f"{n} r_pt", "r_pt", grids[n]) for n in systems]
+        means = [_xz_means(frame, column) for _, column, frame in panels]
+        r_low = min(np.nanmin(m[0]) for m in means[1:])  # one colour scale for every system's accuracy
+        for ax, (label, column, _), (mean, xe, ze) in zip(axes, panels, means):
+            scale = {} if column == "density" else {"vmin": r_low, "vmax": (np.e - 1) / np.e}
             im = ax.imshow(mean.T, origin="lower", aspect="auto", cmap="coolwarm",
-                           extent=[xe[0], xe[-1], ze[0], ze[-1]])
+                           extent=[xe[0], xe[-1], ze[0], ze[-1]], **scale)
             fig.colorbar(im, ax=ax)
             ax.set_title(f"{label}, averaged over y", fontsize=9)
             ax.set_xlabel("x (m)", fontsize=8)

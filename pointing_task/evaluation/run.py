@@ -29,7 +29,7 @@ import pandas as pd
 from motions.clip import replace_folder
 from motions.dataset import DEFAULT_DATASET, load_dataset
 from pointing_task.evaluation import paper
-from pointing_task.evaluation.accuracy import cylinder_ranges, spherical_grid
+from pointing_task.evaluation.accuracy import cylinder_ranges, retracted, spherical_grid
 from pointing_task.evaluation.density import density_correlation, kde_density
 from pointing_task.evaluation.naturalness import naturalness
 from pointing_task.evaluation.referential import CONDITIONS, RAYS, play, sample_trials
@@ -40,15 +40,17 @@ CHUNK = 100  # targets generated at a time (bounds memory: a motion is ~300 fram
 
 
 def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], None] | None, label: str):
-    rows = []
+    """Each target's Accuracy and whether its gesture ended retracted (accuracy.retracted)."""
+    rows, back = [], []
     step = len(targets) if system.kind == "physics" else CHUNK  # physics: every target a parallel env
     for start in range(0, len(targets), step):
         chunk = targets[start:start + step]
         for motion, target in zip(system.generate(chunk), chunk):
             rows.append(motion.accuracy(target))
+            back.append(retracted(motion.pointing_arm()[1]))
         if progress:
             progress(f"{label}: {min(start + step, len(targets))}/{len(targets)}")
-    return rows
+    return rows, back
 
 
 def _dataset_profiles(ds) -> pd.DataFrame:
@@ -98,12 +100,12 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
         summaries, profiles = {}, {}
         for system in built:
             t0 = time.perf_counter()
-            acc = _generate_accuracy(system, grid, progress, f"{system.name} grid")
+            acc, back = _generate_accuracy(system, grid, progress, f"{system.name} grid")
             t_grid = time.perf_counter() - t0
             r = np.array([a.r_pt for a in acc])
             pd.DataFrame({"x": grid[:, 0], "y": grid[:, 1], "z": grid[:, 2], "density": density, "r_pt": r,
                           "angle_deg": [a.angle_deg for a in acc], "frame": [a.frame for a in acc],
-                          "held": [a.held for a in acc]}).to_csv(tmp / f"grid_{system.name}.csv", index=False)
+                          "held": [a.held for a in acc], "retracted": back}).to_csv(tmp / f"grid_{system.name}.csv", index=False)
             t0 = time.perf_counter()
             ref_motions = system.generate(ref_targets)
             game = play(ref_motions, ref_targets, distractors, np.random.default_rng(seed + 1), observers)
@@ -127,6 +129,7 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
                          "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
                          "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
                          "held_fraction": float(np.mean([a.held for a in acc])),
+                         "retracted_fraction": float(np.mean(back)),
                          "seconds": t_grid},
                 "kde_correlation": density_correlation(density, r),
                 "referential": table, "referential_seconds": t_ref,
