@@ -2,7 +2,7 @@
 # width 128, τ = 10 past poses, 0.5 s control look-ahead, data dropout 0.6; 20 fps, 6 s windows, 0.5 s step.
 name: moglow
 model: moglow
-steps: 1000                 # ~7 min on 2 cores; the synthesised accuracy still rises at 1000 (docs/moglow.md)
+steps: 2000                 # ~13 min on 2 cores; the synthesised accuracy plateaus after ~1600 (docs/moglow.md)
 batch_size: 32
 learning_rate: 1.0e-3
 warmup_steps: 200

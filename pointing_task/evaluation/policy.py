@@ -9,7 +9,9 @@ each target to the policy of its nearest training target's cluster (paper).
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import io
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +98,8 @@ def load_actor(run: str | Path, env):
     from rsl_rl.runners import OnPolicyRunner
 
     config = yaml.safe_load((Path(run) / "config.yaml").read_text())
-    runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the resolved obs sets and models
+        runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
     runner.load(str(policy_checkpoint(run)), load_cfg={"actor": True, "discriminator": False})
     return runner.get_inference_policy()
 

@@ -1,7 +1,7 @@
 experiment:
   name: moglow
   model: moglow
-  steps: 1000
+  steps: 2000
   batch_size: 32
   seed: 0
   learning_rate: 0.001
