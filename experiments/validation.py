@@ -15,6 +15,7 @@ import numpy as np
 
 from pointing_task.evaluation.accuracy import retracted
 
+
 def gesture_scores(motions, targets: np.ndarray) -> dict:
     """Accuracy and structure of gestures at their targets (the evaluation's accuracy)."""
     acc = [m.accuracy(t) for m, t in zip(motions, targets)]

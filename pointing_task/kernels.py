@@ -88,9 +88,10 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         angle_deg[i] = math.degrees(ang)
         weight = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
         active[i] = weight > 0.0
-        goal[i] = weight * r_pt_of_angle(ang) if (active[i] and not blown[i]) else 0.0
+        r_pt = r_pt_of_angle(ang)
+        goal[i] = weight * r_pt if (active[i] and not blown[i]) else 0.0
         if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:
-            hold_best[i] = max(hold_best[i], r_pt_of_angle(ang))
+            hold_best[i] = max(hold_best[i], r_pt)
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
             rw = rest_weight(time[i], hold_end[c], rest_end[c])
             if rest_after_point:  # only as much as the hold pointed (no reward for never raising)

@@ -336,6 +336,16 @@ def clip_hand_wrists(env) -> np.ndarray:
                      for i in range(env.num_envs)])
 
 
+def rest_reward_by_hand(env, sigma: float, scale: np.ndarray | float = 1.0) -> np.ndarray:
+    """(N,) the rest reward of this step computed by hand: the weight from the hold's end (0) to the
+    clip's rest (1), times ``scale``, times R_PT_MAX·exp(−(d/σ)²) of the clip-hand wrist's distance to rest."""
+    c, t = env._clip, env._time
+    _, _, end = env._hold
+    w = np.clip((t - end[c]) / (env._rest_end[c] - end[c]), 0.0, 1.0) * scale
+    d2 = ((clip_hand_wrists(env) - env._rest_wrist[c]) ** 2).sum(axis=1)
+    return w * R_PT_MAX * np.exp(-d2 / sigma ** 2)
+
+
 def test_rest_reward_after_the_hold_by_hand():
     # rest weight by hand: hold ends 3.0 s, clip rests at 4.0 s: t = 2.5 → 0, 3.5 → 0.5, 4.5 → 1
     for t, w in ((2.5, 0.0), (3.5, 0.5), (4.5, 1.0)):
@@ -347,15 +357,10 @@ def test_rest_reward_after_the_hold_by_hand():
     for _ in range(150):
         _, r, _, _ = plain.step(a)
         _, r_rest, _, _ = rest.step(a)
-        c, t = rest._clip, rest._time
-        _, _, end = rest._hold
-        w = np.clip((t - end[c]) / (rest._rest_end[c] - end[c]), 0.0, 1.0)
-        wrist = clip_hand_wrists(rest)
-        d2 = ((wrist - rest._rest_wrist[c]) ** 2).sum(axis=1)
-        expected = w * R_PT_MAX * np.exp(-d2 / 0.1 ** 2)
+        expected = rest_reward_by_hand(rest, 0.1)
         keep = rest._steps > 0
         np.testing.assert_allclose((r_rest - r).numpy()[keep], expected[keep], atol=1e-5)
-        seen += int((w[keep] > 0).sum())
+        seen += int((expected[keep] > 0).sum())
     assert seen > 0  # some steps were after a hold
 
 
@@ -375,9 +380,7 @@ def test_rest_after_point_pays_as_much_as_the_hold_pointed():
         in_hold = (t >= start[c]) & (t <= end[c])
         best = np.where(keep, np.where(in_hold, np.maximum(best, r.numpy()), best), rest._hold_best)
         np.testing.assert_allclose(rest._hold_best, best, atol=1e-6)
-        w = np.clip((t - end[c]) / (rest._rest_end[c] - end[c]), 0.0, 1.0) * best / R_PT_MAX
-        wrist = clip_hand_wrists(rest)
-        expected = w * R_PT_MAX * np.exp(-((wrist - rest._rest_wrist[c]) ** 2).sum(axis=1) / 0.1 ** 2)
+        expected = rest_reward_by_hand(rest, 0.1, best / R_PT_MAX)
         np.testing.assert_allclose((r_rest - r).numpy()[keep], expected[keep], atol=1e-5)
-        checked += int((w[keep] > 0).sum())
+        checked += int((expected[keep] > 0).sum())
     assert checked > 0
