@@ -8,7 +8,10 @@ start at the end, as in every clip) are recorded, with the mean style reward of 
 iterations and the discriminator's accuracies. Evaluation time is not counted as training time.
 
     python benchmarks/time_to_accuracy.py experiments/amp_pfnn_8.yaml --task Pointing-K8-Cluster3-v0 \\
-        --minutes 15 [--eval-every 2.5] [--out benchmarks/results/tta_amp_pfnn_8.json] [--set k=v ...]
+        --minutes 15 [--eval-every 2.5] [--out benchmarks/results/tta_amp_pfnn_8.json] [--set k=v ...] [--run DIR]
+
+The final checkpoint and its config.yaml go to --run (a task folder that evaluation and
+``benchmarks/discriminator_diagnosis.py`` load).
 """
 
 from __future__ import annotations
@@ -84,14 +87,21 @@ def main(argv=None) -> int:
             print(json.dumps(point), flush=True)
             next_eval += args.eval_every
     Path(args.run).mkdir(parents=True, exist_ok=True)
-    runner.save(str(Path(args.run) / "model_final.pt"))
+    runner.save(str(Path(args.run) / f"model_{iterations}.pt"))  # the name evaluation.policy looks for
+    import yaml  # what evaluation.policy.load_policy and benchmarks/discriminator_diagnosis.py read
+
+    (Path(args.run) / "config.yaml").write_text(yaml.safe_dump(
+        {"experiment": exp, "task": args.task, "train_cfg": train_cfg(exp), "env_cfg": env.cfg.__dict__}, sort_keys=False))
     result = {"experiment": exp["name"], "task": args.task, "grid_points": int(len(points)),
               "samples_per_s": samples / (trained * 60), "curve": curve}
-    print(f"\n{'min':>6s} {'samples':>9s} {'r_pt':>6s} {'angle°':>7s} {'median°':>8s} {'held':>5s} {'back':>5s} {'style':>6s}")
+    print(f"\n{'min':>6s} {'samples':>9s} {'r_pt':>6s} {'angle°':>7s} {'median°':>8s} {'held':>5s} {'back':>5s} "
+          f"{'style':>6s} {'accel':>6s} {'peak95':>6s} {'free95':>6s} {'>5Hz':>5s} {'D pol':>5s} {'D exp':>5s}")
     for p in curve:
         print(f"{p['minutes']:6.1f} {p['samples'] / 1e6:8.2f}M {p['mean_r_pt']:6.3f} {p['mean_angle_deg']:7.1f} "
               f"{p['median_angle_deg']:8.1f} {p['held_fraction']:5.2f} {p['retracted_fraction']:5.2f} "
-              f"{p.get('style_reward') or 0:6.2f}")
+              f"{p.get('style_reward') or 0:6.2f} {p['wrist_accel_rms_mps2']:6.1f} {p['peak_wrist_speed_p95_mps']:6.2f} "
+              f"{p['free_arm_excursion_p95_m']:6.3f} {p['high_frequency_power']:5.2f} "
+              f"{p.get('disc_acc_policy') or 0:5.2f} {p.get('disc_acc_expert') or 0:5.2f}")
     if args.out:
         from motions.clip import atomic_write_bytes
 

@@ -14,18 +14,26 @@ from __future__ import annotations
 import numpy as np
 
 from pointing_task.evaluation.accuracy import retracted
+from pointing_task.evaluation.naturalness import gesture_quality, motion_quality
 
 
 def gesture_scores(motions, targets: np.ndarray) -> dict:
-    """Accuracy and structure of gestures at their targets (the evaluation's accuracy)."""
+    """Accuracy, structure and motion quality of gestures at their targets (the evaluation's measures:
+    the median acceleration RMS, the p95 peak speed and free-arm excursion, the mean high-frequency
+    share)."""
     acc = [m.accuracy(t) for m, t in zip(motions, targets)]
     r = np.array([a.r_pt for a in acc])
     back = np.array([retracted(m.pointing_arm()[1]) for m in motions])
     angles = np.array([a.angle_deg for a in acc])
+    quality = motion_quality([gesture_quality(m) for m in motions])
     return {"mean_r_pt": float(r.mean()), "mean_angle_deg": float(angles.mean()),
             "median_angle_deg": float(np.median(angles)), "held_fraction": float(np.mean([a.held for a in acc])),
             "retracted_fraction": float(back.mean()), "complete_r_pt": float((r * back).mean()),
-            "score": float((r * (1 + back) / 2).mean())}
+            "score": float((r * (1 + back) / 2).mean()),
+            "wrist_accel_rms_mps2": quality["wrist_accel_rms_mps2"]["median"],
+            "peak_wrist_speed_p95_mps": quality["peak_wrist_speed_mps"]["p95"],
+            "free_arm_excursion_p95_m": quality["free_arm_excursion_m"]["p95"],
+            "high_frequency_power": quality["high_frequency_power"]["mean"]}
 
 
 def validation_targets(clip_targets: np.ndarray, box_m: float, count: int, seed: int) -> np.ndarray:

@@ -146,3 +146,11 @@ def amp_pair_features(state_t: HumanoidState, state_next: HumanoidState) -> np.n
 def amp_feature_size(num_joints: int, num_keys: int) -> int:
     """F, the per-frame feature size."""
     return 13 + 2 * num_joints + 3 * num_keys
+
+
+def amp_feature_names(joint_names, key_names) -> tuple[str, ...]:
+    """The F names of a frame's features, in :func:`amp_row`'s order (diagnostics and reports)."""
+    root = ("root_height", "tilt_x_x", "tilt_x_y", "tilt_x_z", "tilt_z_x", "tilt_z_y", "tilt_z_z",
+            "root_vel_x", "root_vel_y", "root_vel_z", "root_angvel_x", "root_angvel_y", "root_angvel_z")
+    keys = tuple(f"{k}_{a}" for k in key_names for a in "xyz")
+    return root + tuple(f"q_{j}" for j in joint_names) + tuple(f"qd_{j}" for j in joint_names) + keys

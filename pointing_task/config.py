@@ -10,9 +10,14 @@ import numpy as np
 from motions.dataset import DEFAULT_DATASET
 from motions.humanoid import EMBODIMENTS, TIMESTEP
 
-GOAL_GATES = ("hold", "none", "ramp")
-"""When r_G is paid: only while the reference clip holds its point; at every step; or ramped in over the
-clip's raise, paid in the hold, and not after it (``pointing_task.kernels.goal_weight``)."""
+GOAL_GATES = ("hold", "latch", "none", "ramp")
+"""When r_G is paid: only while the reference clip holds its point; ramped in over the clip's raise,
+paid in the hold and, after it, latched at the hold's best r_pt whatever the pose ("latch"); at every
+step; or ramped in over the raise, paid in the hold, and not after it (``pointing_task.kernels``)."""
+ACTION_OFFSETS = ("rest", "zero")
+"""What a = 0 means: the PD targets of the task's mean rest pose ("rest": a = 0 holds the character
+still at rest), or joint angle 0 for every hinge ("zero": the arms straight down, the shipped
+policies before session 6)."""
 
 WORKSPACE = {"radius_m": (0.3, 5.0), "height_m": (0.0, 3.5), "azimuth_deg": (-135.0, 135.0)}
 """Targets the environment accepts, around the standing character (world frame, pelvis above the
@@ -82,7 +87,9 @@ class PointingEnvCfg:
     ``--set env.aim_input=false``, docs/learner.md)."""
     goal_gate: str = "none"
     """``"none"``: r_G at every step (the paper); ``"hold"``: only while the reference clip holds its
-    point. "none" learned more accurate holds with no loss of the gesture's structure in
+    point; ``"ramp"``: ramped in over the raise, paid in the hold, 0 after; ``"latch"``: as ramp, and
+    after the hold the hold's best r_pt whatever the pose (keeping the arm up earns nothing more, and
+    never raising earns the rest pose's poor r_pt for the whole episode). "none" learned more accurate holds with no loss of the gesture's structure in
     ``benchmarks/goal_gate_experiment.py`` (docs/environment.md)."""
     rest_sigma_m: float = 0.0
     """> 0: after the clip's hold, also reward the pointing wrist's return to where the clip's wrist
@@ -103,7 +110,19 @@ class PointingEnvCfg:
     max_joint_speed: float = 100.0
     """|qvel| above this (rad/s or m/s) counts as a simulation blow-up: the env is reset and counted."""
     action_clip: float = 1.0
-    """Actions are clipped to ±this; PD target = action × max(|range|) of the joint, clamped to its range."""
+    """Actions are clipped to ±this; PD target = offset + action × scale, clamped to the joint's range."""
+    action_offset: str = "zero"
+    """The PD target of a = 0 (:data:`ACTION_OFFSETS`): "rest" (the dataset's mean first-frame pose,
+    so a = 0 holds still), or "zero" (joint angle 0)."""
+    action_scale: float = 1.0
+    """PD target per unit action, as a multiple of the joint's reach: with offset "zero", max(|range|)
+    (1.0 reaches every joint limit); with offset "rest", the largest deviation from the rest pose
+    in the dataset's training clips (at least ``env.MIN_ACTION_REACH``), so that joints the clips
+    keep still, such as the trunk, get a small action range and little exploration noise."""
+    action_rate_weight: float = 0.0
+    """> 0: subtract this × (‖a_t − a_t−1‖² + ‖a_t − 2a_t−1 + a_t−2‖²) from r_G (clipped actions;
+    the second difference is exactly the period-2 chatter at the control rate). The action history
+    starts at the action that reproduces the start pose, so a reset pays nothing."""
     nthread: int = 0
     """Physics threads of ``mujoco.batch`` (0: all CPUs)."""
     seed: int = 0
@@ -149,6 +168,12 @@ class PointingEnvCfg:
             bad("max_joint_speed", "must be a positive number")
         if self.action_clip <= 0:
             bad("action_clip", "must be positive")
+        if self.action_offset not in ACTION_OFFSETS:
+            bad("action_offset", f"must be one of {ACTION_OFFSETS}")
+        if not (0.0 < self.action_scale <= 4.0):
+            bad("action_scale", "must be in (0, 4]")
+        if not (0.0 <= self.action_rate_weight < math.inf):
+            bad("action_rate_weight", "must be a finite number ≥ 0")
         if self.nthread < 0:
             bad("nthread", "must be ≥ 0")
         return self

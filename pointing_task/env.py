@@ -31,11 +31,13 @@ from tensordict import TensorDict
 from motions.dataset import MANIFEST, load_dataset
 from motions.features import KEY_KEYPOINTS, amp_feature_size, quat_to_matrix
 from motions.humanoid import hinge_names
+from motions.kinematics import full_body_qpos_names
 from motions.library import MotionLibrary
 from motions.reward import R_PT_MAX
 from pointing_task import kernels
 from pointing_task.clusters import load_clusters
 from pointing_task.config import PointingEnvCfg, validate_targets
+from pointing_task.handedness import data_hand, fit_switch_azimuth
 from pointing_task.model import POLICY_SENSOR_OFFSET, ROOT_BODY, TARGET_BODY, build_model, humanoid_bodies
 from pointing_task.observations import CRITIC_EXTRA, observation_layout
 
@@ -49,6 +51,10 @@ def _training_clips(root: str, mtime: int) -> tuple:
     """The training clips of a dataset, loaded once per process (and again if the manifest changes)."""
     return tuple(load_dataset(root).split("train"))
 
+
+MIN_ACTION_REACH = 0.05
+"""rad: the smallest PD-target reach per unit action with ``action_offset="rest"`` (a joint the clips
+hold still, such as the trunk, still gets a little room to balance)."""
 
 _BAD_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                          mujoco.mjtWarning.mjWARN_BADQACC)])
@@ -99,6 +105,8 @@ class PointingVecEnv(VecEnv):
         self.clip_indices = indices
         """Indices (into the dataset's training split) of this task's clips."""
         self.library = MotionLibrary([train[i] for i in indices], cfg.embodiment)
+        self.switch_azimuth_deg = fit_switch_azimuth(np.array([c.target for c in train]), [c.hand for c in train])
+        """Where the dataset's pointing hand changes from right to left (degrees, :mod:`pointing_task.handedness`)."""
         half = cfg.target_box_m / 2
         for corner in (-half, half):
             validate_targets(self.library.targets + corner)
@@ -131,8 +139,16 @@ class PointingVecEnv(VecEnv):
         self._hinge_v = np.array([m.jnt_dofadr[m.joint(n).id] for n in names])
         act_joint = m.actuator_trnid[:, 0]
         self._act_lo, self._act_hi = m.jnt_range[act_joint, 0], m.jnt_range[act_joint, 1]
-        self._act_scale = np.maximum(np.abs(self._act_lo), np.abs(self._act_hi))
         self._act_hinge = np.array([list(names).index(m.joint(j).name) for j in act_joint])
+        if cfg.action_offset == "rest":  # a = 0 holds the dataset's mean rest pose; a = ±1 its reach
+            cols = [full_body_qpos_names().index(m.joint(j).name) for j in act_joint]
+            rest = np.mean([c.qpos[0, cols] for c in train], axis=0)
+            reach = np.max([np.abs(c.qpos[:, cols] - rest).max(axis=0) for c in train], axis=0)
+            self._act_offset = np.ascontiguousarray(rest)
+            self._act_scale = cfg.action_scale * np.maximum(reach, MIN_ACTION_REACH)
+        else:  # a = 0 is joint angle 0 (the arms straight down)
+            self._act_offset = np.zeros(m.nu)
+            self._act_scale = cfg.action_scale * np.maximum(np.abs(self._act_lo), np.abs(self._act_hi))
         site = lambda n: m.site(n).id  # noqa: E731
         self._elbow = np.array([site("left_elbow"), site("right_elbow")])
         self._wrist = np.array([site("left_wrist"), site("right_wrist")])
@@ -159,6 +175,10 @@ class PointingVecEnv(VecEnv):
         self._time = np.zeros(n, dtype=np.float64)
         self._targets = np.zeros((n, 3), dtype=np.float64)
         self._hold_best = np.zeros(n, dtype=np.float64)  # best r_pt in this episode's hold so far
+        # the last two clipped actions (the action-rate penalty) and this step's rate measure
+        self._action_prev = np.zeros((n, m.nu))
+        self._action_before = np.zeros((n, m.nu))
+        self._action_rate = np.zeros(n)
         self._amp = np.zeros((n, self.amp_dim), dtype=np.float32)
         self._all_rows = np.arange(n)
         self._phase_buf = np.zeros(n, dtype=np.float32)  # phase of the last observation (s_t of the next step)
@@ -185,8 +205,8 @@ class PointingVecEnv(VecEnv):
 
         Args:
             targets: (num_envs, 3) world targets, metres; checked against the workspace.
-            clip_ids: (num_envs,) library clips for timing and the initial pose; default: the clip whose
-                target is nearest to each target.
+            clip_ids: (num_envs,) library clips for timing, the initial pose and the pointing hand;
+                default: :meth:`nearest_clip`.
             start_time: seconds into the clip.
         """
         targets = validate_targets(targets)
@@ -202,8 +222,15 @@ class PointingVecEnv(VecEnv):
         return self.get_observations()
 
     def nearest_clip(self, targets: np.ndarray) -> np.ndarray:
-        """(N, 3) world targets → (N,) index of the task clip with the nearest target."""
-        d = np.linalg.norm(np.asarray(targets)[:, None] - self.library.targets[None], axis=-1)
+        """(N, 3) world targets → (N,) index of the task clip with the nearest target among the clips
+        of the hand the data uses on that side (:func:`pointing_task.handedness.data_hand`); of all
+        the task's clips where it has none of that hand."""
+        targets = np.asarray(targets, dtype=np.float64)
+        d = np.linalg.norm(targets[:, None] - self.library.targets[None], axis=-1)
+        want = data_hand(targets, self.switch_azimuth_deg)
+        other_hand = want[:, None] != np.asarray(self.library.hands)[None]
+        has_hand = ~other_hand.all(axis=1)
+        d[has_hand[:, None] & other_hand] = np.inf
         return np.argmin(d, axis=1)
 
     def _reset_envs(self, ids: np.ndarray, clip_ids=None, times=None, targets=None) -> None:
@@ -240,15 +267,22 @@ class PointingVecEnv(VecEnv):
         qvel[:, self._hinge_v] = joint_vel
         self._qpos[ids] = qpos
         self._qvel[ids] = qvel
-        self._ctrl[ids] = qpos[:, self._hinge_q][:, self._act_hinge]  # hold the initial pose
+        start_ctrl = qpos[:, self._hinge_q][:, self._act_hinge]
+        self._ctrl[ids] = start_ctrl  # hold the initial pose
+        # the action history starts at the action that holds the start pose: no rate penalty at a reset
+        clip = self.cfg.action_clip
+        start_action = np.clip((start_ctrl - self._act_offset) / self._act_scale, -clip, clip)
+        self._action_prev[ids] = start_action
+        self._action_before[ids] = start_action
         self._mocap[ids, self._target_mocap] = targets
         b.forward(ids=ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
         self._clip[ids] = clip_ids
         self._time[ids] = times
         self._targets[ids] = targets
         self._steps[ids] = 0
-        # an episode that starts after the hold began starts from the clip, which pointed
-        self._hold_best[ids] = np.where(times > self._hold[1][clip_ids], R_PT_MAX, 0.0)
+        # an episode that starts after the hold ended starts from the clip, which pointed; one that
+        # starts in it must still point for the rest of it
+        self._hold_best[ids] = np.where(times > self._hold[2][clip_ids], R_PT_MAX, 0.0)
         self._limit[ids] = np.maximum(1, np.ceil(
             (lib.clip_duration[clip_ids] + self.cfg.episode_margin_s - times) / self.step_dt - 1e-9)).astype(np.int64)
         self._amp_features(ids, self._amp)
@@ -293,8 +327,9 @@ class PointingVecEnv(VecEnv):
         if a.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions must have shape {(self.num_envs, self.num_actions)}, got {a.shape}")
         cfg, o = self.cfg, self._out
-        kernels.apply_actions(np.ascontiguousarray(a, dtype=np.float64), float(cfg.action_clip), self._act_scale,
-                              self._act_lo, self._act_hi, self._ctrl)
+        kernels.apply_actions(np.ascontiguousarray(a, dtype=np.float64), float(cfg.action_clip), self._act_offset,
+                              self._act_scale, self._act_lo, self._act_hi, self._ctrl, self._action_prev,
+                              self._action_before, self._action_rate)
         self._batch.step(nstep=cfg.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         # r_G is a function of s_t+1, so it is gated at the new time (the kernel advances the clocks)
         self._stats = kernels.evaluate_step(
@@ -304,6 +339,8 @@ class PointingVecEnv(VecEnv):
             cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"])
         blown = o["blown"]
+        if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference
+            o["goal"] -= np.where(blown, 0.0, cfg.action_rate_weight * self._action_rate)
         if self._stats[1]:  # keep NaNs and garbage out of the observations; the caller resets the env
             ids = np.flatnonzero(blown)
             self._qpos[ids] = self.model.qpos0
@@ -335,7 +372,8 @@ class PointingVecEnv(VecEnv):
         self._reset_envs(np.flatnonzero(dones))
         self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
         stats = self._stats
-        log = {"/env/goal_reward": float(stats[0]), "/env/blowups": float(stats[1]), "/env/falls": float(stats[2])}
+        log = {"/env/goal_reward": float(stats[0]), "/env/blowups": float(stats[1]), "/env/falls": float(stats[2]),
+               "/env/action_rate": float(self._action_rate.mean())}
         if not math.isnan(stats[3]):
             log["/env/pointing_angle_deg"] = float(stats[3])
         extras = {

@@ -18,15 +18,24 @@ from motions.reward import R_PT_MAX, r_pt_of_angle, vector_angle
 
 
 @numba.njit(cache=True)
-def apply_actions(actions, clip, scale, lo, hi, ctrl) -> None:
-    """ctrl[i, j] = clamp(clamp(actions[i, j], ±clip) · scale[j], lo[j], hi[j])."""
+def apply_actions(actions, clip, offset, scale, lo, hi, ctrl, previous, before, rate) -> None:
+    """ctrl[i, j] = clamp(offset[j] + clamp(actions[i, j], ±clip) · scale[j], lo[j], hi[j]); the
+    action-rate measure rate[i] = ‖a − a_prev‖² + ‖a − 2 a_prev + a_before‖² of the clipped actions,
+    and the history shifted (``before`` ← ``previous`` ← a)."""
     for i in range(actions.shape[0]):
+        total = 0.0
         for j in range(actions.shape[1]):
-            a = min(max(actions[i, j], -clip), clip) * scale[j]
-            ctrl[i, j] = min(max(a, lo[j]), hi[j])
+            a = min(max(actions[i, j], -clip), clip)
+            ctrl[i, j] = min(max(offset[j] + a * scale[j], lo[j]), hi[j])
+            first = a - previous[i, j]
+            second = first - (previous[i, j] - before[i, j])
+            total += first * first + second * second
+            before[i, j] = previous[i, j]
+            previous[i, j] = a
+        rate[i] = total
 
 
-GATE_CODES = {"none": 0, "hold": 1, "ramp": 2}
+GATE_CODES = {"none": 0, "hold": 1, "ramp": 2, "latch": 3}
 """``PointingEnvCfg.goal_gate`` → the integer the kernels take."""
 
 
@@ -34,12 +43,13 @@ GATE_CODES = {"none": 0, "hold": 1, "ramp": 2}
 def goal_weight(gate, t, raise_start, hold_start, hold_end) -> float:
     """The weight of r_G at clip time ``t`` (seconds): 1 always (gate 0, "none"); 1 in the hold, else 0
     (1, "hold"); 0 before the raise, rising linearly over the raise to 1 at the hold, 1 in the hold, 0
-    after it (2, "ramp")."""
+    after it (2, "ramp"; also 3, "latch", whose r_G after the hold is the hold's best r_pt instead:
+    :func:`evaluate_step`)."""
     if gate == 0:
         return 1.0
     if hold_start <= t <= hold_end:
         return 1.0
-    if gate == 2 and raise_start <= t < hold_start:
+    if gate >= 2 and raise_start <= t < hold_start:
         return (t - raise_start) / (hold_start - raise_start)
     return 0.0
 
@@ -90,6 +100,8 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         active[i] = weight > 0.0
         r_pt = r_pt_of_angle(ang)
         goal[i] = weight * r_pt if (active[i] and not blown[i]) else 0.0
+        if gate == 3 and time[i] > hold_end[c] and not blown[i]:  # latched: the pose no longer matters
+            goal[i] = hold_best[i]
         if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:
             hold_best[i] = max(hold_best[i], r_pt)
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)

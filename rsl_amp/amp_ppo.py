@@ -34,12 +34,7 @@ class AMPPPO(PPO):
         if cfg.amp_dim < 1:
             raise ValueError("amp_cfg.amp_dim is not set: build AMPPPO through construct_algorithm with an AMP env")
         dim = 2 * cfg.amp_dim
-        if cfg.discriminator == "pfnn":
-            self.discriminator = PFNNDiscriminator(dim, cfg.hidden_dims, cfg.activation, cfg.pfnn_control_points,
-                                                   cfg.pfnn_cyclic)
-        else:
-            self.discriminator = MLPDiscriminator(dim, cfg.hidden_dims, cfg.activation)
-        self.discriminator.to(self.device)
+        self.discriminator = make_discriminator(cfg).to(self.device)
         self.amp_normalizer = EmpiricalNormalization(dim).to(self.device)
         self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=cfg.learning_rate)
         steps, envs = storage.num_transitions_per_env, storage.num_envs
@@ -91,25 +86,8 @@ class AMPPPO(PPO):
     # ------------------------------------------------------------------ update
 
     def _disc_loss(self, policy_pairs, policy_phase, expert_pairs, expert_phase) -> tuple[torch.Tensor, dict]:
-        cfg = self.amp_cfg
-        policy_x = self.amp_normalizer(policy_pairs)
-        expert_x = self.amp_normalizer(expert_pairs).requires_grad_(True)
-        d_policy = self.discriminator(policy_x, policy_phase)
-        d_expert = self.discriminator(expert_x, expert_phase)
-        if cfg.loss == "lsgan":
-            loss = 0.5 * (((d_expert - 1.0) ** 2).mean() + ((d_policy + 1.0) ** 2).mean())
-        else:
-            loss = 0.5 * (F.binary_cross_entropy_with_logits(d_expert, torch.ones_like(d_expert))
-                          + F.binary_cross_entropy_with_logits(d_policy, torch.zeros_like(d_policy)))
-        penalty = gradient_penalty(d_expert, expert_x)
-        logit_reg = self.discriminator.head_weights().pow(2).sum()
-        decay = sum(p.pow(2).sum() for name, p in self.discriminator.named_parameters() if "weight" in name)
-        total = loss + cfg.grad_penalty * penalty + cfg.logit_reg * logit_reg + cfg.weight_decay * decay
-        stats = {"amp_disc": loss.item(), "amp_grad_penalty": penalty.item(),
-                 "amp_acc_policy": (d_policy < 0).float().mean().item(),
-                 "amp_acc_expert": (d_expert > 0).float().mean().item(),
-                 "amp_logit_expert": d_expert.mean().item(), "amp_logit_policy": d_policy.mean().item()}
-        return total, stats
+        return discriminator_loss(self.discriminator, self.amp_cfg, self.amp_normalizer(policy_pairs), policy_phase,
+                                  self.amp_normalizer(expert_pairs), expert_phase)
 
     def update(self) -> dict[str, float]:
         losses = super().update()  # PPO's epochs (this also clears the storage)
@@ -168,6 +146,41 @@ class AMPPPO(PPO):
             self.disc_optimizer.load_state_dict(loaded_dict["discriminator_optimizer_state_dict"])
             self.amp_normalizer.load_state_dict(loaded_dict["amp_normalizer_state_dict"], strict=strict)
         return iteration
+
+
+def make_discriminator(cfg: AMPConfig) -> torch.nn.Module:
+    """The discriminator ``cfg`` describes, over (N, 2·amp_dim) pairs."""
+    dim = 2 * cfg.amp_dim
+    if cfg.discriminator == "pfnn":
+        return PFNNDiscriminator(dim, cfg.hidden_dims, cfg.activation, cfg.pfnn_control_points, cfg.pfnn_cyclic)
+    return MLPDiscriminator(dim, cfg.hidden_dims, cfg.activation)
+
+
+def discriminator_loss(discriminator, cfg: AMPConfig, policy_x: torch.Tensor, policy_phase: torch.Tensor,
+                       expert_x: torch.Tensor, expert_phase: torch.Tensor) -> tuple[torch.Tensor, dict]:
+    """The discriminator's training loss on normalised (N, 2F) policy and expert pairs and its stats.
+
+    BCE (or LSGAN) + ``grad_penalty`` · mean‖∂D/∂x‖² on the expert inputs + ``logit_reg`` · Σw²_head +
+    ``weight_decay`` · Σw². Stats: the loss, the penalty, the accuracy on each set (policy: logit < 0,
+    expert: logit > 0) and the mean logits.
+    """
+    expert_x = expert_x.detach().requires_grad_(True)
+    d_policy = discriminator(policy_x, policy_phase)
+    d_expert = discriminator(expert_x, expert_phase)
+    if cfg.loss == "lsgan":
+        loss = 0.5 * (((d_expert - 1.0) ** 2).mean() + ((d_policy + 1.0) ** 2).mean())
+    else:
+        loss = 0.5 * (F.binary_cross_entropy_with_logits(d_expert, torch.ones_like(d_expert))
+                      + F.binary_cross_entropy_with_logits(d_policy, torch.zeros_like(d_policy)))
+    penalty = gradient_penalty(d_expert, expert_x)
+    logit_reg = discriminator.head_weights().pow(2).sum()
+    decay = sum(p.pow(2).sum() for name, p in discriminator.named_parameters() if "weight" in name)
+    total = loss + cfg.grad_penalty * penalty + cfg.logit_reg * logit_reg + cfg.weight_decay * decay
+    stats = {"amp_disc": loss.item(), "amp_grad_penalty": penalty.item(),
+             "amp_acc_policy": (d_policy < 0).float().mean().item(),
+             "amp_acc_expert": (d_expert > 0).float().mean().item(),
+             "amp_logit_expert": d_expert.mean().item(), "amp_logit_policy": d_policy.mean().item()}
+    return total, stats
 
 
 def gradient_penalty(logits: torch.Tensor, inputs: torch.Tensor) -> torch.Tensor:

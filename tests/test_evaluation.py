@@ -13,9 +13,9 @@ import pytest
 from scipy.stats import gaussian_kde
 
 from pointing_task.evaluation import Motion, load_system, pointing_accuracy, spherical_grid
-from pointing_task.evaluation.accuracy import still_frames
+from pointing_task.evaluation.accuracy import still_frames, wrist_speed
 from pointing_task.evaluation.density import kde_density
-from pointing_task.evaluation.naturalness import naturalness
+from pointing_task.evaluation.naturalness import QUALITY_MEASURES, gesture_quality, motion_quality, naturalness
 from pointing_task.evaluation.referential import play, sample_trials
 from pointing_task.rewards import pointing_reward
 
@@ -52,9 +52,78 @@ def test_the_stillness_window_is_0_15_s_around_the_frame():
     wrist = np.zeros((60, 3))
     wrist[:, 0] = np.cumsum(np.where(np.arange(60) % 20 == 0, 0.05, 0.0))  # a jump every 20 frames (3 m/s)
     still = still_frames(wrist, FPS)
-    # half window = round(0.15·60/2) = 4 (4.5 rounds to even); the jump at frame 20 makes frames 19–20
-    # fast (central differences), so frames 15 … 24 are not still, 10 … 14 are
-    assert not still[15:25].any() and still[10:15].all() and not speed_pattern.any()
+    # half window = round(0.15·60/2) = 4 (4.5 rounds to even); the jump between frames 19 and 20 makes
+    # frame 19 fast (forward differences), so frames 15 … 23 are not still, 10 … 14 and 24 are
+    assert not still[15:24].any() and still[10:15].all() and still[24] and not speed_pattern.any()
+
+
+def test_a_zig_zag_hold_is_not_still_and_a_smooth_hold_is():
+    # a hold at 30 fps whose wrist alternates ±0.01 m along x every frame (chatter at the control rate):
+    # forward differences read 0.02 m · 30 = 0.6 m/s > 0.5 at every frame; central differences read 0
+    fps = 30.0
+    t = np.arange(60)
+    zig = np.zeros((60, 3))
+    zig[:, 0] = 0.01 * (-1.0) ** t
+    assert np.allclose(np.linalg.norm(np.gradient(zig, 1 / fps, axis=0), axis=1)[1:-1], 0.0)  # what fooled us
+    np.testing.assert_allclose(wrist_speed(zig, fps), 0.6)
+    assert not still_frames(zig, fps).any()
+    # the same wrist drifting smoothly by 1 cm over the 2 s: 0.005 m/s, still everywhere
+    smooth = np.zeros((60, 3))
+    smooth[:, 0] = np.linspace(0.0, 0.01 * 59 / 60, 60)
+    np.testing.assert_allclose(wrist_speed(smooth, fps), 0.005, atol=1e-12)
+    assert still_frames(smooth, fps).all()
+    # and a zig-zag hold pointing straight at the target is a failure, the smooth one a perfect point
+    elbow = np.zeros((60, 3)) - np.array([0.3, 0.0, 0.0])
+    target = np.array([100.0, 0.0, 0.0])
+    assert not pointing_accuracy(elbow, zig, target, fps).held
+    assert pointing_accuracy(elbow, smooth, target, fps).r_pt == pytest.approx((math.e - 1) / math.e, abs=1e-6)
+
+
+def _two_wrist_motion(right: np.ndarray, left: np.ndarray, fps: float, hand: str = "right") -> Motion:
+    names = ("right_wrist", "left_wrist")
+    return Motion(np.stack([right, left], axis=1), names, fps, hand)
+
+
+def test_gesture_quality_by_hand():
+    fps = 30.0
+    t = np.arange(31) / fps
+    # pointing wrist at a constant 1 m/s along x for 1 s; free wrist moving 0.3 m up and back down
+    right = np.stack([t, np.zeros_like(t), np.zeros_like(t)], axis=1)
+    left = np.zeros((31, 3))
+    left[:, 2] = 0.3 * np.sin(np.pi * t)
+    q = gesture_quality(_two_wrist_motion(right, left, fps))
+    # no acceleration, peak speed 1 m/s, excursion max 0.3·sin(π·t) over t = k/30 → 0.3 at t = 0.5
+    assert q["wrist_accel_rms_mps2"] == pytest.approx(0.0, abs=1e-9)
+    assert q["peak_wrist_speed_mps"] == pytest.approx(1.0)
+    assert q["free_arm_excursion_m"] == pytest.approx(0.3)
+    assert q["high_frequency_power"] == 0.0  # constant velocity: no power once the mean is removed
+    # chatter: x = 0.01·(−1)^k → velocity ±0.6 m/s, second difference ±0.04 m · 30² = 36 m/s² at every
+    # frame (RMS 36), all velocity power at 15 Hz (above 5 Hz: a share of 1 but for the window's leakage)
+    zig = np.zeros((31, 3))
+    zig[:, 0] = 0.01 * (-1.0) ** np.arange(31)
+    q = gesture_quality(_two_wrist_motion(zig, left, fps))
+    assert q["wrist_accel_rms_mps2"] == pytest.approx(36.0)
+    assert q["peak_wrist_speed_mps"] == pytest.approx(0.6)
+    assert q["high_frequency_power"] > 0.99
+    # a 60 fps motion is measured at 30 fps: the same straight line gives the same numbers
+    t60 = np.arange(61) / 60.0
+    line60 = np.stack([t60, np.zeros_like(t60), np.zeros_like(t60)], axis=1)
+    q60 = gesture_quality(_two_wrist_motion(line60, np.zeros((61, 3)), 60.0))
+    assert q60["peak_wrist_speed_mps"] == pytest.approx(1.0) and q60["wrist_accel_rms_mps2"] == pytest.approx(0.0, abs=1e-9)
+    # the left hand pointing (the straight line), the right one free (the 0.3 m raise): the roles swap
+    q = gesture_quality(_two_wrist_motion(left, right, fps, hand="left"))
+    assert q["free_arm_excursion_m"] == pytest.approx(0.3) and q["peak_wrist_speed_mps"] == pytest.approx(1.0)
+    q = gesture_quality(_two_wrist_motion(left, right, fps, hand="right"))
+    assert q["free_arm_excursion_m"] == pytest.approx(1.0)
+
+
+def test_motion_quality_summaries():
+    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0))) for v in range(1, 21)]
+    s = motion_quality(rows)
+    # 1 … 20: mean 10.5, median 10.5, p95 by linear interpolation 1 + 0.95·19 = 19.05, max 20
+    assert s["wrist_accel_rms_mps2"] == pytest.approx({"mean": 10.5, "median": 10.5, "p95": 19.05, "max": 20.0})
+    assert s["peak_wrist_speed_mps"]["p95"] == pytest.approx(38.1)
+    assert s["free_arm_excursion_m"]["max"] == pytest.approx(0.1)
 
 
 def test_grid_size_and_limits(shipped):
@@ -139,6 +208,10 @@ def test_eval_report_and_render_end_to_end(tmp_path):
     assert metrics["dataset"]["source"] == "synthetic"
     assert metrics["systems"]["gt_nn"]["grid"]["retracted_fraction"] == 1.0  # every clip ends back at rest
     assert pd.read_csv(out / "grid_gt_nn.csv")["retracted"].all()
+    quality = metrics["systems"]["gt_nn"]["motion_quality"]  # GT-NN replays clips: within the clips' ranges
+    clips = metrics["clips_motion_quality"]
+    assert quality["peak_wrist_speed_mps"]["max"] <= clips["peak_wrist_speed_mps"]["max"] + 1e-9
+    assert set(QUALITY_MEASURES) <= set(pd.read_csv(out / "grid_ik.csv").columns)
     for name in ("grid_gt_nn.csv", "grid_ik.csv", "referential_ik.csv", "profiles.csv", "dataset_profiles.csv"):
         assert (out / name).is_file(), name
     from torch.utils.tensorboard import SummaryWriter
@@ -156,6 +229,7 @@ def test_eval_report_and_render_end_to_end(tmp_path):
     assert f"{ik['grid']['mean_r_pt']:.3f}" in text and f"{ik['kde_correlation']['spearman_r']:+.3f}" in text
     assert "+0.718" in text  # the paper's MoGlow correlation beside ours
     assert "Training curves" in text and "Train/mean_reward" in text
+    assert "Motion quality over the grid" in text and f"{clips['peak_wrist_speed_mps']['max']:.2f}" in text
     r = _pointing("render", "gt_nn", "--target", 2.0, -0.5, 1.4, "--out", tmp_path / "g.mp4",
                   "--width", 320, "--height", 240, "--fps", 10)
     assert r.returncode == 0, r.stderr

@@ -1,8 +1,9 @@
 """The paper's pointing accuracy of a motion, and the test-target sets (grid, half-cylinder).
 
 **Accuracy** (paper §Objective evaluation): the maximum of r_pt over the frames at which the wrist
-speed stays below 0.5 m/s throughout a 0.15 s window centred on the frame. Wrist speed is the central
-finite difference of the wrist position (one-sided at the ends). A motion with no qualifying frame
+speed stays below 0.5 m/s throughout a 0.15 s window centred on the frame. Wrist speed is the forward
+difference of the wrist position at the motion's own frame rate (:func:`wrist_speed`: a central
+difference would read a frame-to-frame zig-zag as still). A motion with no qualifying frame
 (it never holds still, e.g. it sweeps through the target) is a **failure**: r_pt = 0 (the value of
 pointing straight away), angle 180°, frame −1, ``held=False``; it stays in every mean.
 
@@ -21,7 +22,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from motions.kinematics import point_speed
 from motions.reward import pointing_reward, reward_to_angle_deg
 
 SPEED_LIMIT_MPS = 0.5
@@ -44,8 +44,17 @@ class Accuracy(NamedTuple):
 
 
 def wrist_speed(wrist: np.ndarray, fps: float) -> np.ndarray:
-    """(T, 3) positions → (T,) speed, m/s (central differences, one-sided at the ends)."""
-    return point_speed(wrist, fps)
+    """(T, 3) positions → (T,) speed, m/s: the one-sided (forward) difference |x_t+1 − x_t| · fps at the
+    motion's own rate, the last frame repeating the one before.
+
+    Not the central difference: (x_t+1 − x_t−1) / 2 cancels a period-2 zig-zag (chatter at the
+    control rate), which would then read as still.
+    """
+    w = np.asarray(wrist, dtype=np.float64)
+    if len(w) < 2:
+        return np.zeros(len(w))
+    step = np.linalg.norm(np.diff(w, axis=0), axis=-1) * fps
+    return np.r_[step, step[-1]]
 
 
 def still_frames(wrist: np.ndarray, fps: float, speed_limit: float = SPEED_LIMIT_MPS,

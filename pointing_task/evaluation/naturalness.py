@@ -12,12 +12,19 @@
 * **Hand-speed profile**: the pointing wrist's speed over the gesture, time-normalised (start → end
   of the motion, 100 samples); the mean profile of a system against the GT's mean profile: Pearson r
   and RMSE (m/s), plus the mean peak speed.
+* **Motion quality** (:func:`motion_quality`, per gesture, every motion resampled to 30 fps so that
+  systems at 30 fps and clips at 60 fps are measured alike): the pointing wrist's acceleration RMS
+  (second differences, m/s²), its peak speed (forward differences, m/s), the free (non-pointing)
+  wrist's largest distance from where it started (m), and the share of the pointing wrist's velocity
+  power above 5 Hz (Hann-windowed periodogram). Chatter at the 30 Hz control rate is a 15 Hz
+  zig-zag: it inflates the acceleration and the high-frequency share; a jerky start, the peak speed;
+  a waving free arm, the excursion.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy import linalg
+from scipy import linalg, signal
 
 from pointing_task.evaluation.accuracy import wrist_speed
 
@@ -27,6 +34,11 @@ FEATURE_KEYPOINTS = ("head", "eyes", "neck", "chest", "right_shoulder", "left_sh
 FPS = 30.0
 WINDOW_S, STRIDE_S = 0.5, 0.1
 PROFILE_SAMPLES = 100
+HIGH_FREQUENCY_HZ = 5.0
+"""Velocity power above this counts as high-frequency (a pointing stroke lasts ≥ 0.3 s: its power is
+below ~3 Hz)."""
+QUALITY_MEASURES = ("wrist_accel_rms_mps2", "peak_wrist_speed_mps", "free_arm_excursion_m", "high_frequency_power")
+"""The per-gesture columns of :func:`motion_quality`."""
 
 
 def _resample(x: np.ndarray, fps: float, new_fps: float = FPS) -> np.ndarray:
@@ -77,3 +89,39 @@ def naturalness(motions, gt_motions) -> dict:
             "peak_wrist_speed_mps": float(np.mean([speed_profile(m).max() for m in motions])),
             "gt_peak_wrist_speed_mps": float(np.mean([speed_profile(m).max() for m in gt_motions])),
             "mean_profile": prof.tolist(), "gt_mean_profile": gt.tolist()}
+
+
+def gesture_quality(motion) -> dict:
+    """The four motion-quality measures of one gesture (module docstring), at 30 fps.
+
+    Returns:
+        {measure: float} with the keys of :data:`QUALITY_MEASURES`.
+    """
+    free = "left" if motion.hand == "right" else "right"
+    wrists = _resample(np.stack([motion.keypoint(f"{motion.hand}_wrist"), motion.keypoint(f"{free}_wrist")], 1),
+                       motion.fps)
+    wrist, free_wrist = wrists[:, 0], wrists[:, 1]
+    velocity = np.diff(wrist, axis=0) * FPS  # (T − 1, 3) forward differences
+    accel = np.diff(velocity, axis=0) * FPS
+    accel_rms = float(np.sqrt(np.mean(np.sum(accel ** 2, axis=1)))) if len(accel) else 0.0
+    peak = float(np.linalg.norm(velocity, axis=1).max()) if len(velocity) else 0.0
+    excursion = float(np.linalg.norm(free_wrist - free_wrist[0], axis=1).max())
+    high = 0.0
+    if len(velocity) >= 8:
+        freq, power = signal.periodogram(velocity, fs=FPS, window="hann", detrend="constant", axis=0)
+        power = power.sum(axis=1)
+        total = power.sum()
+        # a velocity constant to rounding error has no spectrum to share out (1e-10 (m/s)²/Hz)
+        high = float(power[freq > HIGH_FREQUENCY_HZ].sum() / total) if total > 1e-10 else 0.0
+    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high)))
+
+
+def motion_quality(rows) -> dict:
+    """Summaries of per-gesture measures (a list of :func:`gesture_quality` dicts): for each measure its
+    mean, median, 95th percentile and maximum over the gestures."""
+    out = {}
+    for key in QUALITY_MEASURES:
+        v = np.array([r[key] for r in rows], dtype=np.float64)
+        out[key] = {"mean": float(v.mean()), "median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
+                    "max": float(v.max())}
+    return out

@@ -173,6 +173,39 @@ def _training_cells(facts: list[dict]) -> list[str]:
     return [str(total), kept_cell, samples_cell]
 
 
+def _motion_quality_page(pdf, metrics: dict, systems: list[str]) -> None:
+    """The motion-quality table: each measure over the grid's gestures, beside GT-NN's and the clips'."""
+    clips = metrics.get("clips_motion_quality")
+    quality = {n: metrics["systems"][n].get("motion_quality") for n in systems}
+    if clips is None or not all(quality.values()):
+        return  # an evaluation folder from before these measures existed
+    gt = quality.get("gt_nn")
+
+    def ratio(name: str, measure: str, stat: str) -> str:
+        value = quality[name][measure][stat]
+        if gt is None or gt[measure][stat] <= 0:
+            return "–"
+        return f"{value / gt[measure][stat]:.1f}×"
+
+    rows = [["clips (train)", f"{clips['wrist_accel_rms_mps2']['median']:.1f}", "",
+             f"{clips['peak_wrist_speed_mps']['p95']:.2f} (max {clips['peak_wrist_speed_mps']['max']:.2f})", "",
+             f"{clips['free_arm_excursion_m']['p95'] * 100:.1f}", f"{clips['high_frequency_power']['mean']:.1%}"]]
+    for name in systems:
+        q = quality[name]
+        rows.append([name, f"{q['wrist_accel_rms_mps2']['median']:.1f}", ratio(name, "wrist_accel_rms_mps2", "median"),
+                     f"{q['peak_wrist_speed_mps']['p95']:.2f}",
+                     f"{q['peak_wrist_speed_mps']['p95'] / clips['peak_wrist_speed_mps']['max']:.2f}×",
+                     f"{q['free_arm_excursion_m']['p95'] * 100:.1f}", f"{q['high_frequency_power']['mean']:.1%}"])
+    _table_page(pdf, "Motion quality over the grid's gestures (chatter, jerk, free arm)",
+                ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz"],
+                rows,
+                "Every gesture resampled to 30 fps. accel RMS: the pointing wrist's second differences, median "
+                "over gestures (m/s²). peak speed: its largest forward-difference speed, 95th percentile over "
+                "gestures (m/s), against the fastest training clip. free arm: the non-pointing wrist's largest "
+                "distance from where it started, 95th percentile (cm). > 5 Hz: the mean share of the pointing "
+                "wrist's velocity power above 5 Hz (chatter at the 30 Hz control rate sits at 15 Hz).")
+
+
 def _fraction(value: float | None) -> str:
     """A fraction for a table cell; "–" where an older metrics file lacks it."""
     return "–" if value is None else f"{value:.2f}"
@@ -303,6 +336,8 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
                     "Simulated observers (see pointing_task/evaluation/referential.py) pick the ball closest to the "
                     "perceived ray at the pointing frame; chance is 1/3. The paper's column is its 39 VR participants.")
 
+        _motion_quality_page(pdf, metrics, systems)
+
         prof = pd.read_csv(folder / "profiles.csv")
         dprof = pd.read_csv(folder / "dataset_profiles.csv")
         fig, axes = plt.subplots(2, 1, figsize=A4)
@@ -315,11 +350,15 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
             axes[0].plot(u, dprof[col] / dprof[col].max(), ls="--", label=f"speed (norm.) {col.split('_', 1)[1]}")
         v = np.linspace(0, 1, len(prof))
         for col in prof.columns:
-            axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=col)
+            q = metrics["systems"].get(col, {}).get("motion_quality")
+            label = col if q is None else (f"{col}: peak p95 {q['peak_wrist_speed_mps']['p95']:.1f} m/s, accel "
+                                           f"{q['wrist_accel_rms_mps2']['median']:.1f} m/s², >5 Hz "
+                                           f"{q['high_frequency_power']['mean']:.0%}")
+            axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label)
         axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
         axes[1].set_xlabel("normalised time")
         axes[1].set_ylabel("m/s")
-        axes[1].legend()
+        axes[1].legend(fontsize=7)
         fig.tight_layout()
         pdf.savefig(fig)
         plt.close(fig)

@@ -3,8 +3,10 @@
 Output folder (built in a temp folder, renamed into place when complete):
 
 * ``metrics.json`` — dataset, grid and KDE facts, per-system summaries (grid accuracy, Spearman,
-  referential table, naturalness, timings), the paper's numbers for reference;
-* ``grid_<system>.csv`` — per grid point: x, y, z, density, r_pt, angle_deg, frame, held;
+  referential table, naturalness, motion quality over the grid's gestures, timings), the training
+  clips' motion quality (``clips_motion_quality``), the paper's numbers for reference;
+* ``grid_<system>.csv`` — per grid point: x, y, z, density, r_pt, angle_deg, frame, held, retracted
+  and the motion-quality measures (``naturalness.QUALITY_MEASURES``);
 * ``referential_<system>.csv`` — per trial: target, distractors, fraction of observers correct per
   condition and ray;
 * ``profiles.csv`` — time-normalised mean wrist-speed profiles (systems and GT);
@@ -31,7 +33,7 @@ from motions.dataset import DEFAULT_DATASET, load_dataset
 from pointing_task.evaluation import paper
 from pointing_task.evaluation.accuracy import cylinder_ranges, retracted, spherical_grid
 from pointing_task.evaluation.density import density_correlation, kde_density
-from pointing_task.evaluation.naturalness import naturalness
+from pointing_task.evaluation.naturalness import QUALITY_MEASURES, gesture_quality, motion_quality, naturalness
 from pointing_task.evaluation.referential import CONDITIONS, RAYS, play, sample_trials
 from pointing_task.evaluation.systems import Motion, load_system
 
@@ -40,17 +42,19 @@ CHUNK = 100  # targets generated at a time (bounds memory: a motion is ~300 fram
 
 
 def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], None] | None, label: str):
-    """Each target's Accuracy and whether its gesture ended retracted (accuracy.retracted)."""
-    rows, back = [], []
+    """Each target's Accuracy, whether its gesture ended retracted (accuracy.retracted) and its motion
+    quality (naturalness.gesture_quality)."""
+    rows, back, quality = [], [], []
     step = len(targets) if system.kind == "physics" else CHUNK  # physics: every target a parallel env
     for start in range(0, len(targets), step):
         chunk = targets[start:start + step]
         for motion, target in zip(system.generate(chunk), chunk):
             rows.append(motion.accuracy(target))
             back.append(retracted(motion.pointing_arm()[1]))
+            quality.append(gesture_quality(motion))
         if progress:
             progress(f"{label}: {min(start + step, len(targets))}/{len(targets)}")
-    return rows, back
+    return rows, back, quality
 
 
 def _dataset_profiles(ds) -> pd.DataFrame:
@@ -100,12 +104,14 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
         summaries, profiles = {}, {}
         for system in built:
             t0 = time.perf_counter()
-            acc, back = _generate_accuracy(system, grid, progress, f"{system.name} grid")
+            acc, back, quality = _generate_accuracy(system, grid, progress, f"{system.name} grid")
             t_grid = time.perf_counter() - t0
             r = np.array([a.r_pt for a in acc])
             pd.DataFrame({"x": grid[:, 0], "y": grid[:, 1], "z": grid[:, 2], "density": density, "r_pt": r,
                           "angle_deg": [a.angle_deg for a in acc], "frame": [a.frame for a in acc],
-                          "held": [a.held for a in acc], "retracted": back}).to_csv(tmp / f"grid_{system.name}.csv", index=False)
+                          "held": [a.held for a in acc], "retracted": back,
+                          **{k: [q[k] for q in quality] for k in QUALITY_MEASURES}}).to_csv(
+                tmp / f"grid_{system.name}.csv", index=False)
             t0 = time.perf_counter()
             ref_motions = system.generate(ref_targets)
             game = play(ref_motions, ref_targets, distractors, np.random.default_rng(seed + 1), observers)
@@ -134,6 +140,7 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
                 "kde_correlation": density_correlation(density, r),
                 "referential": table, "referential_seconds": t_ref,
                 "naturalness": nat,
+                "motion_quality": motion_quality(quality),
             }
         pd.DataFrame(profiles).to_csv(tmp / "profiles.csv", index=False)
         _dataset_profiles(ds).to_csv(tmp / "dataset_profiles.csv", index=False)
@@ -148,6 +155,7 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
             "kde_bandwidth_m": bandwidth,
             "referential": {"targets": referential_targets, "observers": observers, "conditions": list(CONDITIONS),
                             "rays": list(RAYS), "cylinder": ranges, "seed": seed},
+            "clips_motion_quality": motion_quality([gesture_quality(Motion.from_clip(c)) for c in ds.split("train")]),
             "systems": summaries,
             "paper": {"grid_mean_accuracy": paper.GRID_MEAN_ACCURACY, "spearman_kde": paper.SPEARMAN_KDE,
                       "referential_vr": paper.REFERENTIAL_VR, "kde_bandwidth_m": paper.SCOTT_BANDWIDTH},
