@@ -20,3 +20,12 @@ actor:
 critic:
   hidden_dims: [32, 32]
 update_threads: 1
+validate_every: 1          # exercise the validation / keep-best path (experiments/validation.py)
+validation_targets: 4
+env:
+  action_offset: rest
+  action_scale: 1.5
+  action_rate_weight: 0.05
+  goal_gate: latch
+  rest_sigma_m: 0.1
+  rest_after_point: true

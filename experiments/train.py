@@ -70,17 +70,22 @@ def learn_more(runner, iterations: int, continuing: bool, random_start: bool = F
     runner.learn(iterations, init_at_random_ep_len=random_start)
 
 
+DISCRIMINATOR_STATS = ("amp_acc_policy", "amp_acc_expert", "amp_logit_policy", "amp_logit_expert")
+"""What train.json records of the discriminator at each validation (the mean over the iterations since
+the one before): its accuracy on policy and on expert pairs and its mean logits on each (rsl_amp)."""
+
 POLICY_FILE = "policy.pt"
 """The inference-only checkpoint of a trained policy (actor and its observation normaliser)."""
 
 
-def save_policy(runner, path: Path) -> None:
-    """Write the actor alone (what evaluation needs; ~1/6 of a full checkpoint), atomically."""
+def save_policy(runner, path: Path, iteration: int) -> None:
+    """Write the actor alone (what evaluation needs; ~1/6 of a full checkpoint) of ``iteration``,
+    atomically. (The iteration is passed: inside an update rsl-rl's ``current_learning_iteration``
+    still names the one before.)"""
     from motions.clip import atomic_write_bytes
 
     buf = io.BytesIO()
-    torch.save({"actor_state_dict": runner.alg.get_policy().state_dict(), "iter": runner.current_learning_iteration,
-                "infos": None}, buf)
+    torch.save({"actor_state_dict": runner.alg.get_policy().state_dict(), "iter": int(iteration), "infos": None}, buf)
     atomic_write_bytes(Path(path), buf.getvalue())
 
 
@@ -154,35 +159,43 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
     kept: dict = {}
     validations: list[dict] = []
     done = 0
+    losses: dict = {}  # the latest update's loss dict (use_update_threads fills it)
+    disc_sums: dict = {}  # the discriminator's statistics summed since the last validation
 
     def after_update() -> None:
-        """Tick the bar; every validate_every iterations score the policy and keep the best (experiments/validation.py)."""
-        nonlocal done, kept
+        """Tick the bar; every validate_every iterations score the policy and keep the best
+        (experiments/validation.py), with the discriminator's mean statistics since the last validation."""
+        nonlocal done, kept, disc_sums
         done += 1
         bar.update(1)
+        for key in DISCRIMINATOR_STATS:
+            if key in losses:
+                disc_sums[key] = disc_sums.get(key, 0.0) + float(losses[key])
         if validator is None or done % exp["validate_every"]:
             return
-        scores = {"iteration": first + done - 1, **validator(runner)}
+        disc = {key: total / exp["validate_every"] for key, total in disc_sums.items()}
+        disc_sums = {}
+        scores = {"iteration": first + done - 1, **validator(runner), **disc}
         runner.alg.train_mode()  # get_inference_policy() switched to eval mode; learning goes on
         validations.append(scores)
         if runner.logger.writer is not None:
-            for key in ("score", "mean_r_pt", "retracted_fraction"):
+            for key in ("score", "mean_r_pt", "retracted_fraction", "wrist_accel_rms_mps2"):
                 runner.logger.writer.add_scalar(f"Validation/{key}", scores[key], scores["iteration"])
         if not kept or scores["score"] > kept["score"]:
             kept = scores
-            save_policy(runner, run / POLICY_FILE)
+            save_policy(runner, run / POLICY_FILE, scores["iteration"])
         bar.set_postfix(r_pt=f"{scores['mean_r_pt']:.3f}", back=f"{scores['retracted_fraction']:.2f}",
                         kept=kept["iteration"])
 
     start = time.perf_counter()
     # one learn() call: rsl-rl opens a new TensorBoard events file at every call
     with tqdm(total=total, desc=task_id, unit="it", file=sys.stderr) as bar:
-        use_update_threads(runner, exp["update_threads"], on_update=after_update)
+        use_update_threads(runner, exp["update_threads"], record=losses, on_update=after_update)
         learn_more(runner, total, continuing=resume, random_start=not resume)
     seconds = time.perf_counter() - start
     runner.export_policy_to_onnx(str(run), "policy.onnx")
     if not kept:  # no validation: the last iteration
-        save_policy(runner, run / POLICY_FILE)
+        save_policy(runner, run / POLICY_FILE, runner.current_learning_iteration)
     facts = {"task": task_id, "iterations": runner.current_learning_iteration + 1, "seconds": seconds,
              "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": commit,
              "kept_iteration": kept.get("iteration", runner.current_learning_iteration), "kept": kept,

@@ -101,6 +101,10 @@ class PointingEnvCfg:
     """Scale the rest reward by the best r_pt of this episode's hold (÷ R_PT_MAX): retraction is paid
     only after a point, so staying at rest is no shortcut (with it unscaled some clusters never learned
     to raise; docs/learner.md)."""
+    aim_sigma_deg: float = 0.0
+    """> 0: wherever r_G pays r_pt, also pay R_PT_MAX·exp(−(θ/σ)²) of the pointing angle θ (ours). r_pt
+    is nearly linear in θ (1° costs 0.0055 of its 0.632), too faint beside the style reward to make a
+    policy aim within the 2–3° that a mean r_pt of 0.62 needs; this term is steep there. 0: off."""
     episode_margin_s: float = 0.5
     """Episode length = the clip's duration plus this margin, seconds."""
     random_start_fraction: float = 0.25
@@ -160,6 +164,8 @@ class PointingEnvCfg:
             bad("goal_gate", f"must be one of {GOAL_GATES}")
         if not (0.0 <= self.rest_sigma_m <= 1.0):
             bad("rest_sigma_m", "must be in [0, 1] metres")
+        if not 0.0 <= self.aim_sigma_deg <= 90.0:
+            bad("aim_sigma_deg", "must be in [0, 90] degrees")
         if self.episode_margin_s < 0:
             bad("episode_margin_s", "must be ≥ 0")
         if not 0.0 <= self.random_start_fraction <= 1.0:

@@ -68,7 +68,7 @@ def rest_weight(t, hold_end, end) -> float:
 @numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
-                  rest_after_point, hold_best, max_speed, free_root, fall_height,
+                  rest_after_point, hold_best, aim_sigma, max_speed, free_root, fall_height,
                   goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -100,6 +100,8 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         active[i] = weight > 0.0
         r_pt = r_pt_of_angle(ang)
         goal[i] = weight * r_pt if (active[i] and not blown[i]) else 0.0
+        if aim_sigma > 0.0 and active[i] and not blown[i]:  # a sharp bonus for aiming within a few degrees
+            goal[i] += weight * R_PT_MAX * math.exp(-(ang / aim_sigma) ** 2)
         if gate == 3 and time[i] > hold_end[c] and not blown[i]:  # latched: the pose no longer matters
             goal[i] = hold_best[i]
         if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:

@@ -252,6 +252,9 @@ def test_training_cells_of_the_report():
     from pointing_task.evaluation.report import _training_cells
 
     amp = [{"iterations": 900, "kept_iteration": k, "samples": 3_686_400} for k in (149, 899, 449, 599)]
-    assert _training_cells(amp) == ["3600", "149–899", "14.7 M"]
-    assert _training_cells(amp[:2]) == ["1800", "149/899", "7.4 M"]
-    assert _training_cells([{"steps": 1000, "best_step": 900, "samples": 32_000}]) == ["1000", "900", "32 k windows"]
+    assert _training_cells(amp) == ["3600", "149–899", "14.7 M", "–"]
+    assert _training_cells(amp[:2]) == ["1800", "149/899", "7.4 M", "–"]
+    assert _training_cells([{"steps": 1000, "best_step": 900, "samples": 32_000}]) == ["1000", "900", "32 k windows", "–"]
+    for f, acc in zip(amp, (0.71, 0.85, 0.9, 0.6)):  # train.json since session 6: the discriminator at the kept iteration
+        f["kept"] = {"amp_acc_policy": acc, "amp_acc_expert": 0.8}
+    assert _training_cells(amp)[3] == "0.60–0.90 / 0.80"

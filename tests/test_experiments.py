@@ -75,6 +75,14 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
     run = tmp_path / "smoke" / "Pointing-All-v0"
     facts = json.loads((run / "train.json").read_text())
     assert facts["iterations"] == 3 and (run / "policy.onnx").is_file() and (run / "config.yaml").is_file()
+    # validated at every iteration; the kept one has the best score and records the discriminator's health
+    assert [v["iteration"] for v in facts["validations"]] == [0, 1, 2]
+    best = max(facts["validations"], key=lambda v: v["score"])
+    assert facts["kept_iteration"] == best["iteration"] and facts["kept"] == best
+    for key in ("amp_acc_policy", "amp_acc_expert", "amp_logit_policy", "amp_logit_expert", "wrist_accel_rms_mps2"):
+        assert key in facts["kept"] and np.isfinite(facts["kept"][key]), key
+    assert 0.0 <= facts["kept"]["amp_acc_policy"] <= 1.0
+    assert torch.load(run / "policy.pt", weights_only=False)["iter"] == best["iteration"]
     assert len(list(run.glob("events.out.tfevents.*"))) == 1  # one learn() call, one events file
     ckpt = torch.load(run / "model_2.pt", weights_only=False)
     assert "discriminator_state_dict" in ckpt and ckpt["iter"] == 2
@@ -121,7 +129,8 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
     assert list(curves.index) == [0, 5] and "Loss/amp_disc" in curves  # every 5th iteration and the last
     assert {"config.yaml", "train.json", "policy.pt"} <= set(files) and not any(f.startswith("model_") for f in files)
     slim = torch.load(shipped / "Pointing-All-v0" / "policy.pt", weights_only=False)
-    assert set(slim) == {"actor_state_dict", "iter", "infos"} and slim["iter"] == 5
+    kept = json.loads((run / "train.json").read_text())["kept_iteration"]  # the resumed run's best validation
+    assert set(slim) == {"actor_state_dict", "iter", "infos"} and slim["iter"] == kept and 3 <= kept <= 5
     again = load_system("amp_base", run=str(shipped)).generate(targets)
     for m, n in zip(motions, again):
         np.testing.assert_allclose(m.keypoints, n.keypoints, atol=1e-6)

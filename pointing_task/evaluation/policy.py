@@ -62,14 +62,15 @@ def model_checkpoints(run: str | Path) -> list[Path]:
 
 
 def policy_checkpoint(run: str | Path) -> Path:
-    """The checkpoint of a task run folder that evaluation loads: the newest ``model_<it>.pt`` of a
-    training run, or ``policy.pt`` (actor only) of a shipped one."""
+    """The checkpoint of a task run folder that evaluation loads: ``policy.pt`` (actor only: the kept
+    iteration of a training run, what is shipped), else the newest ``model_<it>.pt`` (a run still
+    training, or one interrupted before it wrote policy.pt)."""
     run = Path(run)
+    if (run / "policy.pt").exists():
+        return run / "policy.pt"
     ckpts = model_checkpoints(run)
     if ckpts:
         return ckpts[-1]
-    if (run / "policy.pt").exists():
-        return run / "policy.pt"
     raise FileNotFoundError(f"{run}: no model_*.pt or policy.pt checkpoint")
 
 

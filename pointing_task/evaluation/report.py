@@ -170,7 +170,22 @@ def _training_cells(facts: list[dict]) -> list[str]:
         kept_cell = f"{min(kept)}–{max(kept)}"
     samples = sum(f.get("samples", 0) for f in facts)
     samples_cell = f"{samples / 1e3:.0f} k windows" if moglow else f"{samples / 1e6:.1f} M"
-    return [str(total), kept_cell, samples_cell]
+    return [str(total), kept_cell, samples_cell, _discriminator_cell(facts)]
+
+
+def _discriminator_cell(facts: list[dict]) -> str:
+    """The discriminator's accuracy on policy / expert pairs at the kept iterations (a range over
+    policies); "–" for MoGlow and for policies trained before train.json recorded it."""
+    kept = [f.get("kept", {}) for f in facts]
+    if not kept or not all("amp_acc_policy" in k for k in kept):
+        return "–"
+
+    def span(key: str) -> str:
+        values = [k[key] for k in kept]
+        lo, hi = min(values), max(values)
+        return f"{lo:.2f}" if hi - lo < 0.005 else f"{lo:.2f}–{hi:.2f}"
+
+    return f"{span('amp_acc_policy')} / {span('amp_acc_expert')}"
 
 
 def _motion_quality_page(pdf, metrics: dict, systems: list[str]) -> None:
@@ -255,10 +270,13 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
                              commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
         if rows:
             _table_page(pdf, "Trained policies (how each physics system was made)",
-                        ["system", "policies", "iterations", "kept", "samples", "train min", "commit"], rows,
+                        ["system", "policies", "iterations", "kept", "samples", "D acc pol / exp", "train min",
+                         "commit"], rows,
                         "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
                         "kept: the iteration (MoGlow: step) each policy keeps, its best validation (a range over "
                         "more than three policies). samples: env steps (AMP) or 6 s training windows drawn (MoGlow). "
+                        "D acc: the discriminator's accuracy on policy / expert pairs around the kept iteration "
+                        "(healthy: well below 1; a saturated one gives a flat style reward). "
                         "Wall-clock on the machine that trained them; commit: the first of the commits recorded (+ how many "
                         "more); see train.json beside each policy.")
 

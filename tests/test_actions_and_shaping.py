@@ -1,0 +1,178 @@
+"""Actions about the rest pose, the action-rate penalty, the latch gate, the aim bonus and the data's
+hand choice: each checked by hand against the environment."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from motions.dataset import load_dataset
+from motions.kinematics import full_body_qpos_names
+from pointing_task import kernels
+from pointing_task.env import MIN_ACTION_REACH
+from pointing_task.handedness import data_hand, fit_switch_azimuth, target_azimuth_deg
+from pointing_task.registry import make_vec_env
+from pointing_task.rewards import R_PT_MAX
+
+REST = dict(action_offset="rest", action_scale=1.5, random_start_fraction=0.0, nthread=1)
+
+
+def test_rest_offsets_are_the_clips_mean_first_frame_and_reach():
+    env = make_vec_env("Pointing-All-v0", 2, seed=0, **REST)
+    train = load_dataset().split("train")
+    cols = [full_body_qpos_names().index(env.model.joint(j).name) for j in env.model.actuator_trnid[:, 0]]
+    rest = np.mean([c.qpos[0, cols] for c in train], axis=0)
+    reach = np.max([np.abs(c.qpos[:, cols] - rest).max(axis=0) for c in train], axis=0)
+    np.testing.assert_allclose(env._act_offset, rest)
+    np.testing.assert_allclose(env._act_scale, 1.5 * np.maximum(reach, MIN_ACTION_REACH))
+    # the trunk (which the clips keep still) gets the floor, the pointing shoulder its ~2.4 rad of flexion
+    trunk = [i for i in range(env.model.nu) if env.model.actuator(i).name.startswith("abdomen_x")]
+    shoulder = [i for i in range(env.model.nu) if env.model.actuator(i).name == "right_shoulder_y"]
+    assert env._act_scale[trunk[0]] == pytest.approx(1.5 * MIN_ACTION_REACH)
+    assert env._act_scale[shoulder[0]] > 3.0
+
+
+def test_zero_action_holds_the_rest_pose():
+    env = make_vec_env("Pointing-All-v0", 4, seed=0, **REST)
+    env.reset()
+    for _ in range(45):  # 1.5 s of a = 0
+        env.step(torch.zeros(4, env.num_actions))
+        np.testing.assert_allclose(env._ctrl, np.broadcast_to(np.clip(env._act_offset, env._act_lo, env._act_hi),
+                                                              env._ctrl.shape))
+    hinges = env._qpos[:, env._hinge_q][:, env._act_hinge]
+    assert np.abs(hinges - env._act_offset).max() < 0.05  # standing still at the rest pose (rad)
+    # and the old convention: a = 0 is joint angle 0, the arms straight down
+    zero = make_vec_env("Pointing-All-v0", 4, seed=0, random_start_fraction=0.0, nthread=1)
+    zero.step(torch.zeros(4, zero.num_actions))
+    np.testing.assert_allclose(zero._ctrl, np.clip(0.0, zero._act_lo, zero._act_hi)[None].repeat(4, 0))
+
+
+def test_action_history_starts_at_the_start_pose():
+    env = make_vec_env("Pointing-All-v0", 8, seed=3, random_start_fraction=1.0, action_offset="rest",
+                       action_scale=1.5, nthread=1)
+    env.reset()
+    start = env._ctrl.copy()  # PD targets of the start pose (mid-clip starts)
+    # the history is the action whose PD target is that pose: the first a = history costs no rate penalty
+    np.testing.assert_allclose(env._act_offset + env._action_prev * env._act_scale, start, atol=1e-9)
+    np.testing.assert_allclose(env._action_before, env._action_prev)
+
+
+def test_action_rate_penalty_by_hand():
+    base = make_vec_env("Pointing-All-v0", 6, seed=0, **REST)
+    rate = make_vec_env("Pointing-All-v0", 6, seed=0, action_rate_weight=0.05, **REST)
+    gen = torch.Generator().manual_seed(0)
+    prev = base._action_prev.copy()
+    before = base._action_before.copy()
+    checked = 0
+    for _ in range(40):
+        a = torch.clamp(0.3 * torch.randn(6, base.num_actions, generator=gen), -2, 2)
+        _, r, _, _ = base.step(a)
+        _, r_rate, _, _ = rate.step(a)
+        clipped = np.clip(a.numpy().astype(np.float64), -1.0, 1.0)
+        # ‖a − a₋₁‖² + ‖a − 2a₋₁ + a₋₂‖², by hand
+        expected = ((clipped - prev) ** 2).sum(1) + ((clipped - 2 * prev + before) ** 2).sum(1)
+        np.testing.assert_allclose(rate._action_rate, expected, rtol=1e-9)
+        np.testing.assert_allclose((r - r_rate).numpy(), 0.05 * expected, rtol=1e-5, atol=1e-6)
+        checked += 6
+        before, prev = prev, clipped
+        reset = rate._steps == 0  # a reset restarts the history at the new start pose
+        prev = np.where(reset[:, None], rate._action_prev, prev)
+        before = np.where(reset[:, None], rate._action_before, before)
+    assert checked == 240
+    # the kernel alone: a constant action after a constant history costs nothing; a zig-zag the most
+    out, ctrl = np.zeros(1), np.zeros((1, 1))
+    p, b = np.array([[0.5]]), np.array([[0.5]])
+    kernels.apply_actions(np.array([[0.5]]), 1.0, np.zeros(1), np.ones(1), -np.ones(1), np.ones(1), ctrl, p, b, out)
+    assert out[0] == 0.0 and ctrl[0, 0] == 0.5
+    p, b = np.array([[-0.5]]), np.array([[0.5]])
+    kernels.apply_actions(np.array([[0.5]]), 1.0, np.zeros(1), np.ones(1), -np.ones(1), np.ones(1), ctrl, p, b, out)
+    assert out[0] == pytest.approx(1.0 + 4.0)  # (0.5 + 0.5)² + (0.5 + 1.0 + 0.5)²
+
+
+def test_latch_gate_pays_the_holds_best_after_it():
+    ramp = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0, nthread=1)
+    latch = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="latch", random_start_fraction=0.0, nthread=1)
+    gen = torch.Generator().manual_seed(1)
+    after_hold = 0
+    for _ in range(150):
+        a = 0.3 * torch.randn(8, ramp.num_actions, generator=gen)
+        _, r_ramp, _, _ = ramp.step(a)
+        _, r_latch, _, _ = latch.step(a)
+        c, t = latch._clip, latch._time
+        end = latch._hold[2][c]
+        keep = latch._steps > 0
+        after = keep & (t > end)
+        before = keep & (t <= end)
+        # up to the hold's end the latch is the ramp; after it, the hold's best r_pt whatever the pose
+        np.testing.assert_allclose(r_latch.numpy()[before], r_ramp.numpy()[before], atol=1e-6)
+        np.testing.assert_allclose(r_latch.numpy()[after], latch._hold_best[after], atol=1e-6)
+        after_hold += int(after.sum())
+    assert after_hold > 0
+    assert kernels.goal_weight(3, 1.5, 1.0, 2.0, 3.0) == pytest.approx(0.5)  # the ramp's weights
+
+
+def test_a_start_inside_the_hold_must_still_point():
+    env = make_vec_env("Pointing-All-v0", 64, seed=5, random_start_fraction=1.0, goal_gate="latch", nthread=1)
+    env.reset()
+    _, start, end = env._hold
+    c, t = env._clip, env._time
+    after = t > end[c]
+    assert after.any() and (~after).any()
+    assert np.all(env._hold_best[after] == R_PT_MAX) and np.all(env._hold_best[~after] == 0.0)
+
+
+def test_aim_bonus_by_hand():
+    plain = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0, nthread=1)
+    aim = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0,
+                       aim_sigma_deg=5.0, nthread=1)
+    gen = torch.Generator().manual_seed(2)
+    paid = 0
+    for _ in range(120):
+        a = 0.3 * torch.randn(8, plain.num_actions, generator=gen)
+        _, r, _, _ = plain.step(a)
+        _, r_aim, _, _ = aim.step(a)
+        c, t = aim._clip, aim._time
+        weight = np.array([kernels.goal_weight(2, t[i], *(h[c[i]] for h in aim._hold)) for i in range(8)])
+        # R_PT_MAX · exp(−(θ / 5°)²), weighted as r_pt is
+        expected = weight * R_PT_MAX * np.exp(-(aim._out["angle_deg"] / 5.0) ** 2)
+        keep = aim._steps > 0
+        np.testing.assert_allclose((r_aim - r).numpy()[keep], expected[keep], atol=1e-6)
+        paid += int((expected[keep] > 0).sum())
+    assert paid > 0  # steps with r_pt paid also carried the bonus (tiny for random arms, but not zero)
+
+
+def test_hand_choice_follows_the_data():
+    # constructed: right hand for azimuths below +10°, left above; the fitted switch lies between
+    az = np.radians(np.r_[np.linspace(-80, 5, 30), np.linspace(15, 80, 30)])
+    targets = np.stack([2 * np.cos(az), 2 * np.sin(az), np.full_like(az, 1.4)], axis=1)
+    hands = ["right"] * 30 + ["left"] * 30
+    switch = fit_switch_azimuth(targets, hands)
+    assert 5.0 < switch < 15.0
+    assert list(data_hand(targets, switch)) == hands
+    with pytest.raises(ValueError, match="both hands"):
+        fit_switch_azimuth(targets, ["right"] * 60)
+    with pytest.raises(ValueError, match="'left' or 'right'"):
+        fit_switch_azimuth(targets, ["rigth"] * 60)
+    assert target_azimuth_deg(np.array([[1.0, -1.0, 0.0]]))[0] == pytest.approx(-45.0)
+    # the shipped data: mirrored, so the switch is the midline; the README's target on the right gets
+    # a right-hand clip even in a cluster whose nearest clip is a left-hand one
+    env = make_vec_env("Pointing-K8-Cluster3-v0", 1, nthread=1)
+    assert abs(env.switch_azimuth_deg) < 1.0
+    target = np.array([[2.0, -0.5, 1.4]])
+    nearest_any = int(np.argmin(np.linalg.norm(env.library.targets - target, axis=1)))
+    assert env.library.hands[nearest_any] == "left"  # what picked the left hand before
+    chosen = int(env.nearest_clip(target)[0])
+    assert env.library.hands[chosen] == "right"
+    right_clips = [i for i, h in enumerate(env.library.hands) if h == "right"]
+    assert chosen == min(right_clips, key=lambda i: np.linalg.norm(env.library.targets[i] - target[0]))
+    every = make_vec_env("Pointing-All-v0", 1, nthread=1)
+    assert every.library.hands[int(every.nearest_clip(np.array([[2.0, 0.5, 1.4]]))[0])] == "left"
+
+
+@pytest.mark.parametrize("field, value", [("action_offset", "mean"), ("action_scale", 0.0),
+                                          ("action_rate_weight", -1.0), ("aim_sigma_deg", 120.0),
+                                          ("goal_gate", "latched")])
+def test_bad_action_and_shaping_settings_name_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        make_vec_env("Pointing-All-v0", 1, **{field: value})
