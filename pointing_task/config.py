@@ -121,7 +121,7 @@ class PointingEnvCfg:
     action_scale: float = 1.0
     """PD target per unit action, as a multiple of the joint's reach: with offset "zero", max(|range|)
     (1.0 reaches every joint limit); with offset "rest", the largest deviation from the rest pose
-    in the dataset's training clips (at least ``env.MIN_ACTION_REACH``), so that joints the clips
+    in the dataset's training clips (at least ``pointing_task.actions.MIN_ACTION_REACH``), so that joints the clips
     keep still, such as the trunk, get a small action range and little exploration noise."""
     action_rate_weight: float = 0.0
     """> 0: subtract this × (‖a_t − a_t−1‖² + ‖a_t − 2a_t−1 + a_t−2‖²) from r_G (clipped actions;

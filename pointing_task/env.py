@@ -31,10 +31,10 @@ from tensordict import TensorDict
 from motions.dataset import MANIFEST, load_dataset
 from motions.features import KEY_KEYPOINTS, amp_feature_size, quat_to_matrix
 from motions.humanoid import hinge_names
-from motions.kinematics import full_body_qpos_names
 from motions.library import MotionLibrary
 from motions.reward import R_PT_MAX
 from pointing_task import kernels
+from pointing_task.actions import action_map
 from pointing_task.clusters import load_clusters
 from pointing_task.config import PointingEnvCfg, validate_targets
 from pointing_task.handedness import data_hand, fit_switch_azimuth
@@ -51,10 +51,6 @@ def _training_clips(root: str, mtime: int) -> tuple:
     """The training clips of a dataset, loaded once per process (and again if the manifest changes)."""
     return tuple(load_dataset(root).split("train"))
 
-
-MIN_ACTION_REACH = 0.05
-"""rad: the smallest PD-target reach per unit action with ``action_offset="rest"`` (a joint the clips
-hold still, such as the trunk, still gets a little room to balance)."""
 
 _BAD_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                          mujoco.mjtWarning.mjWARN_BADQACC)])
@@ -140,15 +136,7 @@ class PointingVecEnv(VecEnv):
         act_joint = m.actuator_trnid[:, 0]
         self._act_lo, self._act_hi = m.jnt_range[act_joint, 0], m.jnt_range[act_joint, 1]
         self._act_hinge = np.array([list(names).index(m.joint(j).name) for j in act_joint])
-        if cfg.action_offset == "rest":  # a = 0 holds the dataset's mean rest pose; a = ±1 its reach
-            cols = [full_body_qpos_names().index(m.joint(j).name) for j in act_joint]
-            rest = np.mean([c.qpos[0, cols] for c in train], axis=0)
-            reach = np.max([np.abs(c.qpos[:, cols] - rest).max(axis=0) for c in train], axis=0)
-            self._act_offset = np.ascontiguousarray(rest)
-            self._act_scale = cfg.action_scale * np.maximum(reach, MIN_ACTION_REACH)
-        else:  # a = 0 is joint angle 0 (the arms straight down)
-            self._act_offset = np.zeros(m.nu)
-            self._act_scale = cfg.action_scale * np.maximum(np.abs(self._act_lo), np.abs(self._act_hi))
+        self._act_offset, self._act_scale = action_map(m, cfg.action_offset, cfg.action_scale, train)
         site = lambda n: m.site(n).id  # noqa: E731
         self._elbow = np.array([site("left_elbow"), site("right_elbow")])
         self._wrist = np.array([site("left_wrist"), site("right_wrist")])

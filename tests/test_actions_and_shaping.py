@@ -10,7 +10,7 @@ import torch
 from motions.dataset import load_dataset
 from motions.kinematics import full_body_qpos_names
 from pointing_task import kernels
-from pointing_task.env import MIN_ACTION_REACH
+from pointing_task.actions import MIN_ACTION_REACH
 from pointing_task.handedness import data_hand, fit_switch_azimuth, target_azimuth_deg
 from pointing_task.registry import make_vec_env
 from pointing_task.rewards import R_PT_MAX
