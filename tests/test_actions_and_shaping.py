@@ -90,15 +90,19 @@ def test_action_rate_penalty_by_hand():
     assert out[0] == pytest.approx(1.0 + 4.0)  # (0.5 + 0.5)² + (0.5 + 1.0 + 0.5)²
 
 
+def paired_rewards(reference, variant, steps: int, seed: int):
+    """Step two envs with the same random actions (0.3 σ); yield each step's (reference r, variant r)."""
+    gen = torch.Generator().manual_seed(seed)
+    for _ in range(steps):
+        a = 0.3 * torch.randn(reference.num_envs, reference.num_actions, generator=gen)
+        yield reference.step(a)[1], variant.step(a)[1]
+
+
 def test_latch_gate_pays_the_holds_best_after_it():
     ramp = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0, nthread=1)
     latch = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="latch", random_start_fraction=0.0, nthread=1)
-    gen = torch.Generator().manual_seed(1)
     after_hold = 0
-    for _ in range(150):
-        a = 0.3 * torch.randn(8, ramp.num_actions, generator=gen)
-        _, r_ramp, _, _ = ramp.step(a)
-        _, r_latch, _, _ = latch.step(a)
+    for r_ramp, r_latch in paired_rewards(ramp, latch, 150, seed=1):
         c, t = latch._clip, latch._time
         end = latch._hold[2][c]
         keep = latch._steps > 0
@@ -126,12 +130,8 @@ def test_aim_bonus_by_hand():
     plain = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0, nthread=1)
     aim = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0,
                        aim_sigma_deg=5.0, nthread=1)
-    gen = torch.Generator().manual_seed(2)
     paid = 0
-    for _ in range(120):
-        a = 0.3 * torch.randn(8, plain.num_actions, generator=gen)
-        _, r, _, _ = plain.step(a)
-        _, r_aim, _, _ = aim.step(a)
+    for r, r_aim in paired_rewards(plain, aim, 120, seed=2):
         c, t = aim._clip, aim._time
         weight = np.array([kernels.goal_weight(2, t[i], *(h[c[i]] for h in aim._hold)) for i in range(8)])
         # R_PT_MAX · exp(−(θ / 5°)²), weighted as r_pt is
