@@ -10,7 +10,7 @@ clips, and then
    the task's AMP config) for ``--disc-steps`` steps on 80 % of the pairs and reports their accuracy
    on the held-out 20 %, for variants: the config as trained; feature groups removed (joint
    velocities, trunk and neck hinges, key positions); a larger gradient penalty; Gaussian noise on
-   the normalised inputs.
+   the normalised inputs (``amp_cfg.input_noise``).
 
 A variant whose held-out accuracy is far below the others' names the tell.
 
@@ -77,7 +77,7 @@ def feature_table(policy: torch.Tensor, expert: torch.Tensor, names) -> list[dic
     return sorted(rows, key=lambda r: -r["auc"])
 
 
-def train_discriminator(cfg, policy, expert, keep: np.ndarray, steps: int, noise: float, seed: int) -> dict:
+def train_discriminator(cfg, policy, expert, keep: np.ndarray, steps: int, seed: int) -> dict:
     """Held-out accuracy of a fresh discriminator on the kept input columns."""
     from rsl_rl.modules.normalization import EmpiricalNormalization
 
@@ -102,10 +102,7 @@ def train_discriminator(cfg, policy, expert, keep: np.ndarray, steps: int, noise
         norm.train()
         norm.update(torch.cat([px[i], ex[j]]))
         norm.eval()
-        xp, xe = norm(px[i]), norm(ex[j])
-        if noise > 0:
-            xp, xe = xp + noise * torch.randn_like(xp), xe + noise * torch.randn_like(xe)
-        total, _ = discriminator_loss(disc, cfg, xp, pp[i], xe, ep[j])
+        total, _ = discriminator_loss(disc, cfg, norm(px[i]), pp[i], norm(ex[j]), ep[j])
         optimizer.zero_grad()
         total.backward()
         optimizer.step()
@@ -137,18 +134,18 @@ def main(argv=None) -> int:
     every = np.arange(len(names))
     group = lambda test: np.array([i for i, n in enumerate(names) if not test(n)])  # noqa: E731
     variants = {
-        "as trained": (cfg, every, 0.0),
-        "no joint velocities": (cfg, group(lambda n: n.startswith("qd_")), 0.0),
-        "no trunk/neck hinges": (cfg, group(lambda n: "abdomen" in n or "neck" in n), 0.0),
+        "as trained": (cfg, every),
+        "no joint velocities": (cfg, group(lambda n: n.startswith("qd_"))),
+        "no trunk/neck hinges": (cfg, group(lambda n: "abdomen" in n or "neck" in n)),
         "no key positions": (cfg, group(lambda n: n.split("_")[0] in ("head", "right", "left")
-                                        and not n.startswith(("q_", "qd_"))), 0.0),
-        "grad penalty 50": (dataclasses.replace(cfg, grad_penalty=50.0), every, 0.0),
-        "input noise 0.5": (cfg, every, 0.5),
-        "input noise 1.0": (cfg, every, 1.0),
+                                        and not n.startswith(("q_", "qd_")))),
+        "grad penalty 50": (dataclasses.replace(cfg, grad_penalty=50.0), every),
+        "input noise 0.5": (dataclasses.replace(cfg, input_noise=0.5), every),
+        "input noise 1.0": (dataclasses.replace(cfg, input_noise=1.0), every),
     }
     results = {}
-    for name, (c, keep, noise) in variants.items():
-        results[name] = train_discriminator(c, policy, expert, keep, args.disc_steps, noise, args.seed)
+    for name, (c, keep) in variants.items():
+        results[name] = train_discriminator(c, policy, expert, keep, args.disc_steps, args.seed)
         print(f"{name:24s} held-out acc policy {results[name]['acc_policy']:.3f} expert "
               f"{results[name]['acc_expert']:.3f}  logits {results[name]['logit_policy']:+.2f} / "
               f"{results[name]['logit_expert']:+.2f}", flush=True)

@@ -161,9 +161,12 @@ def discriminator_loss(discriminator, cfg: AMPConfig, policy_x: torch.Tensor, po
     """The discriminator's training loss on normalised (N, 2F) policy and expert pairs and its stats.
 
     BCE (or LSGAN) + ``grad_penalty`` · mean‖∂D/∂x‖² on the expert inputs + ``logit_reg`` · Σw²_head +
-    ``weight_decay`` · Σw². Stats: the loss, the penalty, the accuracy on each set (policy: logit < 0,
-    expert: logit > 0) and the mean logits.
+    ``weight_decay`` · Σw², with ``input_noise`` added to both sets first. Stats: the loss, the
+    penalty, the accuracy on each set (policy: logit < 0, expert: logit > 0) and the mean logits.
     """
+    if cfg.input_noise > 0:
+        policy_x = policy_x + cfg.input_noise * torch.randn_like(policy_x)
+        expert_x = expert_x + cfg.input_noise * torch.randn_like(expert_x)
     expert_x = expert_x.detach().requires_grad_(True)
     d_policy = discriminator(policy_x, policy_phase)
     d_expert = discriminator(expert_x, expert_phase)

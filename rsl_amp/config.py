@@ -31,6 +31,10 @@ class AMPConfig:
     """Weight of Σ w² of the logit layer."""
     weight_decay: float = 1e-4
     """Weight of Σ w² of every discriminator weight (an explicit loss term)."""
+    input_noise: float = 0.0
+    """> 0: the std of Gaussian noise added to both sets' normalised inputs in the discriminator's
+    training steps (instance noise: overlapping supports keep the discriminator from separating them
+    perfectly; benchmarks/discriminator_diagnosis.py). The style reward sees clean inputs."""
     replay_size: int = 200_000
     """Capacity of the replay buffer of policy transitions (FIFO)."""
     batch_size: int = 1024
@@ -63,6 +67,8 @@ class AMPConfig:
                                ("activation", tuple(ACTIVATIONS))):
             if getattr(cfg, field) not in choices:
                 raise ValueError(f"amp_cfg.{field} must be one of {choices}, got {getattr(cfg, field)!r}")
+        if not 0.0 <= cfg.input_noise <= 10.0:
+            raise ValueError(f"amp_cfg.input_noise must be in [0, 10], got {cfg.input_noise}")
         for field in ("replay_size", "batch_size", "disc_steps"):
             if getattr(cfg, field) < 1:
                 raise ValueError(f"amp_cfg.{field} must be ≥ 1, got {getattr(cfg, field)}")

@@ -8,7 +8,8 @@ from rsl_rl.env import VecEnv
 from rsl_rl.runners import OnPolicyRunner
 from tensordict import TensorDict
 
-from rsl_amp import AMPConfig, PFNNDiscriminator, ReplayBuffer, catmull_rom_coefficients, gradient_penalty
+from rsl_amp import (AMPConfig, PFNNDiscriminator, ReplayBuffer, catmull_rom_coefficients, discriminator_loss,
+                     gradient_penalty, make_discriminator)
 
 
 class DummyAMPEnv(VecEnv):
@@ -152,3 +153,25 @@ def test_amp_config_is_strict():
     with pytest.raises(ValueError, match="discriminator"):
         AMPConfig.from_dict({"discriminator": "transformer"})
     assert AMPConfig.from_dict({"hidden_dims": [8, 8]}).hidden_dims == (8, 8)
+
+
+def test_input_noise_blurs_what_the_discriminator_trains_on():
+    # two sets 0.5 apart in every one of 4 normalised inputs: separable without noise; with noise of
+    # std 2 the discriminator's training loss stays near BCE's chance value ln 2 ≈ 0.693
+    def trained_loss(noise: float) -> float:
+        torch.manual_seed(0)
+        cfg = AMPConfig.from_dict({"amp_dim": 2, "hidden_dims": [16], "input_noise": noise, "grad_penalty": 0.0})
+        disc = make_discriminator(cfg)
+        opt = torch.optim.Adam(disc.parameters(), lr=1e-2)
+        policy, expert = torch.zeros(256, 4), torch.full((256, 4), 0.5)
+        phase = torch.zeros(256)
+        for _ in range(200):
+            total, stats = discriminator_loss(disc, cfg, policy, phase, expert, phase)
+            opt.zero_grad()
+            total.backward()
+            opt.step()
+        return stats["amp_disc"]
+
+    assert trained_loss(0.0) < 0.1 and trained_loss(2.0) > 0.5
+    with pytest.raises(ValueError, match="input_noise"):
+        AMPConfig.from_dict({"input_noise": -1.0})
