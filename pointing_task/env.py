@@ -60,7 +60,8 @@ class Transition(NamedTuple):
     """What one control step did, before any reset (numpy, one row per env)."""
 
     goal_reward: np.ndarray
-    """(N,) r_G (0 outside the gate and for blown-up envs)."""
+    """(N,) r_G (0 outside the gate and for blown-up envs), with the rest reward, the aim bonus and
+    minus the action-rate penalty where they are on."""
     angle_deg: np.ndarray
     """(N,) pointing angle ∠(V_HT, V_EH) of the clip's hand, degrees."""
     terminated: np.ndarray
