@@ -98,9 +98,11 @@ class PointingEnvCfg:
     up to the hold, retraction is left to the discriminator alone, which teaches it slowly
     (docs/learner.md). 0 (default): off."""
     rest_after_point: bool = False
-    """Scale the rest reward by the best r_pt of this episode's hold (÷ R_PT_MAX): retraction is paid
-    only after a point, so staying at rest is no shortcut (with it unscaled some clusters never learned
-    to raise; docs/learner.md)."""
+    """Scale the rest reward by how much better than its start pose this episode's hold pointed:
+    (best r_pt of the hold − r_pt at the start) / (R_PT_MAX − r_pt at the start), clipped to [0, 1].
+    Retraction is paid only after a point, so staying at rest is no shortcut (with it unscaled some
+    clusters never learned to raise; scaled by best r_pt / R_PT_MAX alone, as until session 6, an arm
+    that never rose still earned ~27 % of it: docs/learner.md)."""
     aim_sigma_deg: float = 0.0
     """> 0: wherever r_G pays r_pt, also pay R_PT_MAX·exp(−(θ/σ)²) of the pointing angle θ (ours). r_pt
     is nearly linear in θ (1° costs 0.0055 of its 0.632), too faint beside the style reward to make a

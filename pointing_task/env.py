@@ -32,7 +32,7 @@ from motions.dataset import MANIFEST, load_dataset
 from motions.features import KEY_KEYPOINTS, amp_feature_size, quat_to_matrix
 from motions.humanoid import hinge_names
 from motions.library import MotionLibrary
-from motions.reward import R_PT_MAX
+from motions.reward import R_PT_MAX, pointing_reward
 from pointing_task import kernels
 from pointing_task.actions import action_map
 from pointing_task.clusters import load_clusters
@@ -164,6 +164,7 @@ class PointingVecEnv(VecEnv):
         self._time = np.zeros(n, dtype=np.float64)
         self._targets = np.zeros((n, 3), dtype=np.float64)
         self._hold_best = np.zeros(n, dtype=np.float64)  # best r_pt in this episode's hold so far
+        self._start_r_pt = np.zeros(n, dtype=np.float64)  # r_pt of the episode's start pose (rest_after_point)
         # the last two clipped actions (the action-rate penalty) and this step's rate measure
         self._action_prev = np.zeros((n, m.nu))
         self._action_before = np.zeros((n, m.nu))
@@ -272,6 +273,10 @@ class PointingVecEnv(VecEnv):
         # an episode that starts after the hold ended starts from the clip, which pointed; one that
         # starts in it must still point for the rest of it
         self._hold_best[ids] = np.where(times > self._hold[2][clip_ids], R_PT_MAX, 0.0)
+        hand = self._clip_right[clip_ids].astype(np.int64)
+        rows = self._site_xpos[ids]
+        self._start_r_pt[ids] = pointing_reward(rows[np.arange(k), self._elbow[hand]],
+                                                rows[np.arange(k), self._wrist[hand]], targets)
         self._limit[ids] = np.maximum(1, np.ceil(
             (lib.clip_duration[clip_ids] + self.cfg.episode_margin_s - times) / self.step_dt - 1e-9)).astype(np.int64)
         self._amp_features(ids, self._amp)
@@ -325,7 +330,7 @@ class PointingVecEnv(VecEnv):
             self._site_xpos, self._qpos, self._qvel, self._batch.warning, _BAD_WARNINGS, self._targets, self._clip, self._clip_right,
             self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
             self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.rest_after_point, self._hold_best,
-            math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
+            self._start_r_pt, math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"])
         blown = o["blown"]
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference

@@ -336,6 +336,16 @@ def clip_hand_wrists(env) -> np.ndarray:
                      for i in range(env.num_envs)])
 
 
+def pointing_reward_of_clip_hand(env) -> np.ndarray:
+    """(N,) r_pt of each env's clip hand in its current state, from MuJoCo's data."""
+    out = []
+    for i in range(env.num_envs):
+        d, hand = env._batch.get_data(i), env.library.hands[env._clip[i]]
+        out.append(float(pointing_reward(d.site_xpos[env.model.site(f"{hand}_elbow").id],
+                                         d.site_xpos[env.model.site(f"{hand}_wrist").id], env.targets[i])))
+    return np.array(out)
+
+
 def rest_reward_by_hand(env, sigma: float, scale: np.ndarray | float = 1.0) -> np.ndarray:
     """(N,) the rest reward of this step computed by hand: the weight from the hold's end (0) to the
     clip's rest (1), times ``scale``, times R_PT_MAX·exp(−(d/σ)²) of the clip-hand wrist's distance to rest."""
@@ -368,10 +378,13 @@ def test_rest_after_point_pays_as_much_as_the_hold_pointed():
     cfg = dict(goal_gate="ramp", rest_sigma_m=0.1, random_start_fraction=0.0, nthread=1)
     plain = make_vec_env("Pointing-All-v0", 8, seed=0, goal_gate="ramp", random_start_fraction=0.0, nthread=1)
     rest = make_vec_env("Pointing-All-v0", 8, seed=0, rest_after_point=True, **cfg)
-    a = torch.zeros(8, plain.num_actions)
+    gen = torch.Generator().manual_seed(4)
     best = np.zeros(8)  # by hand: the best r_pt of the hold so far (in the hold, the ramp's r_G is r_pt)
-    checked = 0
+    start_r = pointing_reward_of_clip_hand(rest)  # r_pt of each episode's start pose
+    checked = never_raised = 0
     for _ in range(150):
+        a = 0.5 * torch.randn(8, plain.num_actions, generator=gen)
+        a[:4] = 0.0  # half the arms hang still (they never point), half move at random
         _, r, _, _ = plain.step(a)
         _, r_rest, _, _ = rest.step(a)
         c, t = rest._clip, rest._time
@@ -380,7 +393,11 @@ def test_rest_after_point_pays_as_much_as_the_hold_pointed():
         in_hold = (t >= start[c]) & (t <= end[c])
         best = np.where(keep, np.where(in_hold, np.maximum(best, r.numpy()), best), rest._hold_best)
         np.testing.assert_allclose(rest._hold_best, best, atol=1e-6)
-        expected = rest_reward_by_hand(rest, 0.1, best / R_PT_MAX)
+        # how much better than the start pose the hold pointed, in [0, 1]
+        gain = np.clip((best - start_r) / (R_PT_MAX - start_r), 0.0, 1.0)
+        expected = rest_reward_by_hand(rest, 0.1, gain)
         np.testing.assert_allclose((r_rest - r).numpy()[keep], expected[keep], atol=1e-5)
         checked += int((expected[keep] > 0).sum())
-    assert checked > 0
+        never_raised += int((keep & (gain == 0) & (t > end[c])).sum())
+        start_r = np.where(keep, start_r, pointing_reward_of_clip_hand(rest))  # the new episodes' start poses
+    assert checked > 0 and never_raised > 0  # a hold no better than the start pays no rest reward
