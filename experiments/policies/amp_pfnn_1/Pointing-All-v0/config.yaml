@@ -5,10 +5,14 @@ experiment:
   iterations: 900
   seed: 0
   env:
-    goal_gate: ramp
+    goal_gate: latch
     rest_sigma_m: 0.1
     rest_after_point: true
     phase_input: true
+    action_offset: rest
+    action_scale: 1.5
+    action_rate_weight: 0.05
+    random_start_fraction: 0.5
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -38,7 +42,8 @@ experiment:
     obs_normalization: true
     distribution_cfg:
       class_name: GaussianDistribution
-      init_std: 0.3
+      init_std: 0.1
+      learn_std: false
   critic:
     class_name: MLPModel
     hidden_dims:
@@ -84,7 +89,8 @@ train_cfg:
     obs_normalization: true
     distribution_cfg:
       class_name: GaussianDistribution
-      init_std: 0.3
+      init_std: 0.1
+      learn_std: false
   critic:
     class_name: MLPModel
     hidden_dims:
@@ -103,14 +109,18 @@ env_cfg:
   phase_input: true
   hand_input: true
   aim_input: true
-  goal_gate: ramp
+  goal_gate: latch
   rest_sigma_m: 0.1
   rest_after_point: true
+  aim_sigma_deg: 0.0
   episode_margin_s: 0.5
-  random_start_fraction: 0.25
+  random_start_fraction: 0.5
   fall_height_m: 0.6
   max_joint_speed: 100.0
   action_clip: 1.0
+  action_offset: rest
+  action_scale: 1.5
+  action_rate_weight: 0.05
   nthread: 0
   seed: 0
   device: cpu
