@@ -1,25 +1,8 @@
 # AMP-pfnn (paper §AMP-pfnn): phase-functioned discriminator, phase input, one policy per target
 # cluster (8 cluster(s) of the MeanShift partition); at test time the nearest training target's cluster.
+extends: recipes/amp.yaml   # the shipped recipe: action space, rewards, PPO (docs/learner.md)
 name: amp_pfnn_8
-iterations: 900             # per policy: ~3.7 M samples, ~7 min on 2 cores (docs/learner.md)
-validate_every: 50          # keep the iteration whose gestures point and retract best (experiments/validation.py)
 clusters: 8
-env:
-  goal_gate: latch         # ours: r_G ramped in over the clip's raise, paid in the hold, then latched at the hold's best (docs/learner.md)
-  rest_sigma_m: 0.1        # ours: after the hold, reward the wrist back at rest (docs/learner.md)
-  rest_after_point: true   # ours: that rest reward scaled by how well the hold pointed (docs/learner.md)
-  phase_input: true
-  action_offset: rest      # ours: a = 0 holds the rest pose; the action spans each joint's reach in the clips (docs/learner.md)
-  action_scale: 1.5
-  action_rate_weight: 0.05 # ours: −0.05·(‖Δa‖² + ‖Δ²a‖²) in r_G, against chatter at the control rate (docs/learner.md)
-  random_start_fraction: 0.5  # half the episodes start at a random clip time (hybrid reference-state init)
-actor:
-  distribution_cfg:          # fixed, small action noise (AMP practice; a learned σ grew into chatter: docs/learner.md)
-    class_name: GaussianDistribution
-    init_std: 0.1
-    learn_std: false
 algorithm:
   amp_cfg:
-    task_reward_weight: 0.7   # ours; the paper's 0.5 / 0.5 trades accuracy for style on our data (docs/learner.md)
-    style_reward_weight: 0.3
     discriminator: pfnn

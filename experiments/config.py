@@ -2,6 +2,7 @@
 
 Top-level keys (all optional except ``name``):
 
+    extends: recipes/amp.yaml   # (optional) a YAML whose keys this one overrides, path relative to this file
     name: amp_base              # run folder name
     model: amp                  # amp (this file's keys) or moglow (experiments/moglow_train.py)
     clusters: 1                 # 1: one policy on Pointing-All-v0; 3, 8, natural: one policy per cluster
@@ -72,17 +73,42 @@ def _ppo_keys() -> set:
                                                                "multi_gpu_cfg"} | {"class_name", "amp_cfg"}
 
 
-def load_experiment(path: str | Path, overrides: list[str] | None = None) -> dict:
-    """The experiment dict (defaults merged, overrides applied, every key checked)."""
+def _deep_merge(base: dict, over: dict) -> dict:
+    """``base`` with ``over``'s keys on top; mappings merge key by key, anything else replaces."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
+    return out
+
+
+def read_experiment_yaml(path: str | Path, _seen: tuple = ()) -> dict:
+    """The raw mapping of an experiment file, with its ``extends:`` chain merged in (base first)."""
     path = Path(path)
     try:
         raw = yaml.safe_load(path.read_text()) or {}
     except FileNotFoundError:
         raise ExperimentError(f"{path}: no such experiment file") from None
-    except yaml.YAMLError as e:
+    except (yaml.YAMLError, UnicodeDecodeError) as e:
         raise ExperimentError(f"{path}: invalid YAML ({e})") from None
+    except IsADirectoryError:
+        raise ExperimentError(f"{path}: is a folder, not an experiment file") from None
     if not isinstance(raw, dict):
         raise ExperimentError(f"{path}: the top level must be a mapping")
+    base = raw.pop("extends", None)
+    if base is None:
+        return raw
+    if not isinstance(base, str) or not base:
+        raise ExperimentError(f"{path}: extends must be a path to a YAML file, got {base!r}")
+    base_path = (path.parent / base).resolve()
+    if base_path in _seen:
+        raise ExperimentError(f"{path}: extends {base!r} makes a cycle")
+    return _deep_merge(read_experiment_yaml(base_path, _seen + (path.resolve(), base_path)), raw)
+
+
+def load_experiment(path: str | Path, overrides: list[str] | None = None) -> dict:
+    """The experiment dict (``extends`` and defaults merged, overrides applied, every key checked)."""
+    path = Path(path)
+    raw = read_experiment_yaml(path)
     for item in overrides or []:
         key, sep, value = item.partition("=")
         if not sep:

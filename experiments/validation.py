@@ -6,7 +6,9 @@ seeded; never the evaluation grid), and the iteration with the best **gesture sc
 mean over gestures of r_pt × (1 + [the hand is back within 10 cm of its start at the end]) / 2. A
 gesture that points but never retracts counts half its accuracy; one that retracts but never points
 counts nothing. (Retraction is learned late, if at all, in a short training: the half credit still
-ranks the iterations of a policy that has not learned it yet by accuracy.)
+ranks the iterations of a policy that has not learned it yet by accuracy.) A gesture whose peak wrist
+speed is above :data:`PEAK_SPEED_LIMIT` × the fastest training clip's counts in proportion
+(limit / peak): an iteration that points by jerking the arm up is not kept over a smooth one.
 """
 
 from __future__ import annotations
@@ -16,20 +18,36 @@ import numpy as np
 from pointing_task.evaluation.accuracy import retracted
 from pointing_task.evaluation.naturalness import gesture_quality, motion_quality
 
+PEAK_SPEED_LIMIT = 1.25
+"""× the training clips' fastest peak wrist speed: above it, a validation gesture's score shrinks."""
 
-def gesture_scores(motions, targets: np.ndarray) -> dict:
+
+def clips_peak_speed(clips) -> float:
+    """The fastest peak wrist speed (m/s, the evaluation's measure) over clips."""
+    from pointing_task.evaluation.systems import Motion
+
+    return max(gesture_quality(Motion.from_clip(c))["peak_wrist_speed_mps"] for c in clips)
+
+
+def gesture_scores(motions, targets: np.ndarray, peak_limit: float | None = None) -> dict:
     """Accuracy, structure and motion quality of gestures at their targets (the evaluation's measures:
     the median acceleration RMS, the p95 peak speed and free-arm excursion, the mean high-frequency
-    share)."""
+    share). With ``peak_limit`` (m/s), each gesture's score is scaled by min(1, peak_limit / its peak
+    wrist speed) (module docstring)."""
     acc = [m.accuracy(t) for m, t in zip(motions, targets)]
     r = np.array([a.r_pt for a in acc])
     back = np.array([retracted(m.pointing_arm()[1]) for m in motions])
     angles = np.array([a.angle_deg for a in acc])
-    quality = motion_quality([gesture_quality(m) for m in motions])
+    per = [gesture_quality(m) for m in motions]
+    quality = motion_quality(per)
+    smooth = np.ones(len(motions))
+    if peak_limit is not None:
+        peaks = np.array([q["peak_wrist_speed_mps"] for q in per])
+        smooth = np.minimum(1.0, peak_limit / np.maximum(peaks, 1e-9))
     return {"mean_r_pt": float(r.mean()), "mean_angle_deg": float(angles.mean()),
             "median_angle_deg": float(np.median(angles)), "held_fraction": float(np.mean([a.held for a in acc])),
             "retracted_fraction": float(back.mean()), "complete_r_pt": float((r * back).mean()),
-            "score": float((r * (1 + back) / 2).mean()),
+            "score": float((r * (1 + back) / 2 * smooth).mean()),
             "wrist_accel_rms_mps2": quality["wrist_accel_rms_mps2"]["median"],
             "peak_wrist_speed_p95_mps": quality["peak_wrist_speed_mps"]["p95"],
             "free_arm_excursion_p95_m": quality["free_arm_excursion_m"]["p95"],
@@ -52,9 +70,13 @@ class PolicyValidator:
         self.env = make_vec_env(task_id, count, seed=exp["seed"] + 1, **exp["env"])
         self.targets = validation_targets(self.env.library.targets, self.env.cfg.target_box_m, count,
                                           seed=exp["seed"] + 1)
+        from motions.dataset import DEFAULT_DATASET, load_dataset
+
+        clips = load_dataset(exp["env"].get("dataset") or DEFAULT_DATASET).split("train")
+        self.peak_limit = PEAK_SPEED_LIMIT * clips_peak_speed(clips)
 
     def __call__(self, runner) -> dict:
         from pointing_task.evaluation.policy import rollout_motions
 
         motions = rollout_motions(runner.get_inference_policy(), self.env, self.targets)
-        return gesture_scores(motions, self.targets)
+        return gesture_scores(motions, self.targets, self.peak_limit)

@@ -103,6 +103,11 @@ class PointingEnvCfg:
     Retraction is paid only after a point, so staying at rest is no shortcut (with it unscaled some
     clusters never learned to raise; scaled by best r_pt / R_PT_MAX alone, as until session 6, an arm
     that never rose still earned ~27 % of it: docs/learner.md)."""
+    rest_before_raise: bool = False
+    """With ``rest_sigma_m`` > 0, also pay the rest reward (unscaled) before the clip's raise starts, so
+    that the arm waits at rest through the clip's lead-in as the clip's does. Ours: with r_G ramped in
+    over the raise, an arm already up when the ramp starts earns more, and the policies raised at
+    t = 0 while every clip stands still for its first ~15 % (the speed profile, docs/learner.md)."""
     aim_sigma_deg: float = 0.0
     """> 0: wherever r_G pays r_pt, also pay R_PT_MAX·exp(−(θ/σ)²) of the pointing angle θ (ours). r_pt
     is nearly linear in θ (1° costs 0.0055 of its 0.632), too faint beside the style reward to make a

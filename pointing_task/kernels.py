@@ -68,8 +68,8 @@ def rest_weight(t, hold_end, end) -> float:
 @numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
-                  rest_after_point, hold_best, start_r_pt, aim_sigma, max_speed, free_root, fall_height,
-                  goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
+                  rest_after_point, rest_before_raise, hold_best, start_r_pt, aim_sigma, max_speed, free_root,
+                  fall_height, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
     Returns:
@@ -108,10 +108,13 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
             hold_best[i] = max(hold_best[i], r_pt)
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
             rw = rest_weight(time[i], hold_end[c], rest_end[c])
+            early = rest_before_raise and time[i] < raise_start[c]  # still at rest until the clip raises
             if rest_after_point:  # only as much as the hold pointed better than the start pose did:
                 # never raising (hold_best = the rest pose's r_pt, ~0.17) earns none of it
                 gain = (hold_best[i] - start_r_pt[i]) / max(R_PT_MAX - start_r_pt[i], 1e-6)
                 rw *= min(max(gain, 0.0), 1.0)
+            if early:
+                rw = 1.0
             if rw > 0.0:
                 d2 = 0.0
                 for a in range(3):

@@ -401,3 +401,28 @@ def test_rest_after_point_pays_as_much_as_the_hold_pointed():
         never_raised += int((keep & (gain == 0) & (t > end[c])).sum())
         start_r = np.where(keep, start_r, pointing_reward_of_clip_hand(rest))  # the new episodes' start poses
     assert checked > 0 and never_raised > 0  # a hold no better than the start pays no rest reward
+
+
+def test_rest_before_raise_pays_the_rest_reward_until_the_clip_raises():
+    cfg = dict(goal_gate="latch", rest_sigma_m=0.1, random_start_fraction=0.0, nthread=1)
+    plain = make_vec_env("Pointing-All-v0", 8, seed=0, **cfg)
+    early = make_vec_env("Pointing-All-v0", 8, seed=0, rest_before_raise=True, **cfg)
+    gen = torch.Generator().manual_seed(5)
+    checked = 0
+    for _ in range(40):
+        a = 0.3 * torch.randn(8, plain.num_actions, generator=gen)
+        a[:4] = 0.0  # half hold the rest pose (full rest reward), half move away from it
+        _, r, _, _ = plain.step(a)
+        _, r_early, _, _ = early.step(a)
+        c, t = early._clip, early._time
+        raise_start = early._hold[0][c]
+        keep = early._steps > 0
+        # by hand: before the raise, R_PT_MAX·exp(−(d/σ)²) of the wrist's distance to the clip's rest, weight 1
+        d2 = ((clip_hand_wrists(early) - early._rest_wrist[c]) ** 2).sum(axis=1)
+        expected = np.where(t < raise_start, R_PT_MAX * np.exp(-d2 / 0.1 ** 2), 0.0)
+        np.testing.assert_allclose((r_early - r).numpy()[keep], expected[keep], atol=1e-5)
+        checked += int((keep & (t < raise_start)).sum())
+    assert checked > 0
+    still = (t < raise_start)[:4]
+    if still.any():  # an arm held at rest earns nearly all of it
+        assert np.all(expected[:4][still] > 0.9 * R_PT_MAX)

@@ -54,6 +54,24 @@ def test_a_bad_yaml_key_fails_naming_it(tmp_path, text, names):
         load_experiment(bad)
 
 
+def test_extends_merges_a_base_recipe_key_by_key(tmp_path):
+    (tmp_path / "recipes").mkdir()
+    (tmp_path / "recipes" / "base.yaml").write_text(
+        "iterations: 7\nenv:\n  goal_gate: latch\n  rest_sigma_m: 0.1\nalgorithm:\n  amp_cfg:\n    discriminator: pfnn\n")
+    (tmp_path / "child.yaml").write_text("extends: recipes/base.yaml\nname: c\nenv:\n  goal_gate: none\n")
+    exp = load_experiment(tmp_path / "child.yaml")
+    # the child's env key wins, the base's other env key stays, nested mappings merge
+    assert exp["iterations"] == 7 and exp["env"] == {"goal_gate": "none", "rest_sigma_m": 0.1}
+    assert exp["algorithm"]["amp_cfg"]["discriminator"] == "pfnn" and exp["algorithm"]["clip_param"] == 0.2
+    (tmp_path / "a.yaml").write_text("extends: b.yaml\nname: a\n")
+    (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
+    with pytest.raises(ExperimentError, match="cycle"):
+        load_experiment(tmp_path / "a.yaml")
+    (tmp_path / "d.yaml").write_text("extends: nowhere.yaml\nname: d\n")
+    with pytest.raises(ExperimentError, match="nowhere.yaml: no such experiment file"):
+        load_experiment(tmp_path / "d.yaml")
+
+
 def test_bad_keys_fail_naming_the_key(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nalgorithm:\n  amp_cfg:\n    grad_penalt: 1\n")
@@ -163,3 +181,19 @@ def test_main_job_loads_the_shipped_policies_and_reports(tmp_path):
     shipped_recipe = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_pfnn_8.yaml")["iterations"]
     assert len(about["policies"]) == 8 and all(f["iterations"] == shipped_recipe for f in about["policies"].values())
     assert (tmp_path / "report.pdf").stat().st_size > 10_000
+
+
+def test_validation_score_shrinks_a_gesture_faster_than_the_peak_limit():
+    from motions.dataset import load_dataset
+    from experiments.validation import PEAK_SPEED_LIMIT, gesture_scores
+    from pointing_task.evaluation.naturalness import gesture_quality
+    from pointing_task.evaluation.systems import Motion
+
+    clip = load_dataset().split("train")[0]
+    motion, target = Motion.from_clip(clip), clip.target[None]
+    peak = gesture_quality(motion)["peak_wrist_speed_mps"]
+    free = gesture_scores([motion], target)
+    assert free["score"] == pytest.approx(gesture_scores([motion], target, peak_limit=2 * peak)["score"])
+    # by hand: a gesture twice as fast as the limit counts half
+    assert gesture_scores([motion], target, peak_limit=peak / 2)["score"] == pytest.approx(free["score"] / 2)
+    assert PEAK_SPEED_LIMIT == 1.25

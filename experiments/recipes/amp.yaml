@@ -1,0 +1,24 @@
+# The shipped AMP recipe (docs/learner.md, sessions 6 and 7): every AMP experiment extends this file
+# (`extends: recipes/amp.yaml`) and states only what makes it its variant. Not an experiment itself.
+iterations: 900             # per policy: ~3.7 M samples, ~7 min on 2 cores (docs/learner.md)
+validate_every: 50          # keep the iteration whose gestures point, retract and move smoothly best (experiments/validation.py)
+env:
+  goal_gate: latch         # ours: r_G ramped in over the clip's raise, paid in the hold, then latched at the hold's best (docs/learner.md)
+  rest_sigma_m: 0.25       # ours: after the hold, reward the wrist back at rest; wide enough to be found from the hold (session 7)
+  rest_after_point: true   # ours: that rest reward scaled by how well the hold pointed (docs/learner.md)
+  phase_input: true
+  action_offset: rest      # ours: a = 0 holds the rest pose; the action spans each joint's reach in the clips (docs/learner.md)
+  action_scale: 1.5
+  action_rate_weight: 0.05 # ours: −0.05·(‖Δa‖² + ‖Δ²a‖²) in r_G, against chatter at the control rate (docs/learner.md)
+  random_start_fraction: 0.5  # half the episodes start at a random clip time (hybrid reference-state init)
+actor:
+  distribution_cfg:          # fixed, small action noise (AMP practice; a learned σ grew into chatter: docs/learner.md)
+    class_name: GaussianDistribution
+    init_std: 0.1
+    learn_std: false
+algorithm:
+  schedule: fixed            # session 7: with σ fixed at 0.1 the adaptive schedule sat at its 1e-5 floor (KL ∝ Δμ²/σ²)
+  learning_rate: 5.0e-5      # IsaacGymEnvs' HumanoidAMP value; the policy then follows the target's azimuth (docs/learner.md)
+  amp_cfg:
+    task_reward_weight: 0.7   # ours; the paper's 0.5 / 0.5 trades accuracy for style on our data (docs/learner.md)
+    style_reward_weight: 0.3
