@@ -1,6 +1,82 @@
 """Rewards of the pointing task. r_pt has one definition, in :mod:`motions.reward`; it is re-exported
-here because the task layer is where users look for it."""
+here because the task layer is where users look for it.
+
+:func:`goal_reward` is the plain-Python reference of the env's per-step task reward r_G — the goal gate,
+the aim bonus, the latch, the rest reward and the action-rate penalty — for one environment and one
+step. The env computes the same thing for every environment at once in the numba kernel
+``pointing_task.kernels.evaluate_step`` (and subtracts the action-rate term in ``PointingVecEnv.advance``);
+``tests/test_env.py`` checks the two equal on rollouts. Read this one to know what a policy is paid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
 
 from motions.reward import R_PT_MAX, pointing_angle, pointing_reward, reward_from_angle, reward_to_angle_deg
 
-__all__ = ["R_PT_MAX", "pointing_angle", "pointing_reward", "reward_from_angle", "reward_to_angle_deg"]
+__all__ = ["R_PT_MAX", "ClipTiming", "goal_reward", "pointing_angle", "pointing_reward", "reward_from_angle",
+           "reward_to_angle_deg"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ClipTiming:
+    """The reference clip's phase times, seconds from its first frame."""
+
+    raise_start: float
+    hold_start: float
+    hold_end: float
+    rest: float
+    """When the clip's hand is back at rest (its ``phase_bounds[3]``)."""
+
+
+def goal_weight(gate: str, t: float, clip: ClipTiming) -> float:
+    """The weight of r_pt at clip time ``t``: 1 always (``"none"``); 1 in the hold, else 0 (``"hold"``);
+    0 before the raise, rising linearly over the raise, 1 in the hold, 0 after (``"ramp"``, ``"latch"``)."""
+    if gate == "none":
+        return 1.0
+    if clip.hold_start <= t <= clip.hold_end:
+        return 1.0
+    if gate in ("ramp", "latch") and clip.raise_start <= t < clip.hold_start:
+        return (t - clip.raise_start) / (clip.hold_start - clip.raise_start)
+    return 0.0
+
+
+def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "none", hold_best: float = 0.0,
+                start_r_pt: float = 0.0, wrist_to_rest_m: float = 0.0, rest_sigma_m: float = 0.0,
+                rest_after_point: bool = False, rest_before_raise: bool = False, aim_sigma_deg: float = 0.0,
+                action_rate: float = 0.0, action_rate_weight: float = 0.0) -> tuple[float, float]:
+    """r_G of one step, and the hold's best r_pt after it (``pointing_task.config.PointingEnvCfg``).
+
+    Args:
+        angle_rad: ∠(wrist→target, elbow→wrist) of the clip's hand after the step.
+        t: the clip time after the step, seconds.
+        clip: the reference clip's phase times.
+        gate, rest_sigma_m, rest_after_point, rest_before_raise, aim_sigma_deg, action_rate_weight: the
+            env config's fields of those names.
+        hold_best: the best r_pt of this episode's hold before the step.
+        start_r_pt: r_pt of the episode's start pose.
+        wrist_to_rest_m: the clip hand's wrist distance to where the clip's wrist rests (its first frame).
+        action_rate: ‖a_t − a_t−1‖² + ‖a_t − 2a_t−1 + a_t−2‖² of the clipped actions.
+    """
+    r_pt = reward_from_angle(angle_rad)
+    weight = goal_weight(gate, t, clip)
+    goal = weight * r_pt
+    if aim_sigma_deg > 0 and weight > 0:  # a sharp bonus for aiming within a few degrees
+        goal += weight * R_PT_MAX * math.exp(-(angle_rad / math.radians(aim_sigma_deg)) ** 2)
+    if gate == "latch" and t > clip.hold_end:  # after the hold: the hold's best, whatever the pose
+        goal = hold_best
+    if clip.hold_start <= t <= clip.hold_end:
+        hold_best = max(hold_best, r_pt)
+    if rest_sigma_m > 0:
+        if t <= clip.hold_end:
+            rest_w = 0.0
+        else:  # from 0 at the hold's end to 1 when the clip's hand is back at rest
+            rest_w = 1.0 if t >= clip.rest else (t - clip.hold_end) / (clip.rest - clip.hold_end)
+        if rest_after_point:  # as much as the hold pointed better than the start pose did
+            gain = (hold_best - start_r_pt) / max(R_PT_MAX - start_r_pt, 1e-6)
+            rest_w *= min(max(gain, 0.0), 1.0)
+        if rest_before_raise and t < clip.raise_start:
+            rest_w = 1.0
+        goal += rest_w * R_PT_MAX * math.exp(-(wrist_to_rest_m / rest_sigma_m) ** 2)
+    return goal - action_rate_weight * action_rate, hold_best

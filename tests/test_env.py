@@ -426,3 +426,46 @@ def test_rest_before_raise_pays_the_rest_reward_until_the_clip_raises():
     still = (t < raise_start)[:4]
     if still.any():  # an arm held at rest earns nearly all of it
         assert np.all(expected[:4][still] > 0.9 * R_PT_MAX)
+
+
+REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards.goal_reward) is checked under
+    dict(goal_gate="latch", rest_sigma_m=0.25, rest_after_point=True, action_rate_weight=0.05, action_offset="rest",
+         random_start_fraction=0.5),
+    dict(goal_gate="none", aim_sigma_deg=5.0, random_start_fraction=0.5),
+    dict(goal_gate="ramp", rest_sigma_m=0.1, rest_before_raise=True, random_start_fraction=0.0),
+]
+
+
+@pytest.mark.parametrize("options", REFERENCE_CONFIGS, ids=["latch_rest_rate", "none_aim", "ramp_rest_before"])
+def test_kernel_reward_equals_the_plain_python_reference(options):
+    from motions.reward import pointing_angle
+    from pointing_task.rewards import ClipTiming, goal_reward
+
+    env = make_vec_env("Pointing-All-v0", 8, seed=3, nthread=1, **options)
+    cfg = env.cfg
+    gen = torch.Generator().manual_seed(6)
+    start_r = pointing_reward_of_clip_hand(env)
+    compared = 0
+    for _ in range(120):
+        hold_best_before = env._hold_best.copy()
+        a = 0.4 * torch.randn(8, env.num_actions, generator=gen)
+        a[:3] = 0.0
+        _, r, _, _ = env.step(a)
+        keep = env._steps > 0  # an env reset in this step starts afresh
+        wrists = clip_hand_wrists(env)
+        for i in np.flatnonzero(keep):
+            c, hand = env._clip[i], env.library.hands[env._clip[i]]
+            d = env._batch.get_data(i)
+            angle = float(pointing_angle(d.site_xpos[env.model.site(f"{hand}_elbow").id], wrists[i], env.targets[i]))
+            timing = ClipTiming(env._hold[0][c], env._hold[1][c], env._hold[2][c], env._rest_end[c])
+            expected, best = goal_reward(
+                angle, float(env._time[i]), timing, gate=cfg.goal_gate, hold_best=float(hold_best_before[i]),
+                start_r_pt=float(start_r[i]), wrist_to_rest_m=float(np.linalg.norm(wrists[i] - env._rest_wrist[c])),
+                rest_sigma_m=cfg.rest_sigma_m, rest_after_point=cfg.rest_after_point,
+                rest_before_raise=cfg.rest_before_raise, aim_sigma_deg=cfg.aim_sigma_deg,
+                action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight)
+            assert float(r[i]) == pytest.approx(expected, abs=1e-5)
+            assert env._hold_best[i] == pytest.approx(best, abs=1e-9)
+            compared += 1
+        start_r = np.where(keep, start_r, pointing_reward_of_clip_hand(env))
+    assert compared > 500
