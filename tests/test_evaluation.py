@@ -48,13 +48,12 @@ def test_no_hold_is_a_failure_not_skipped():
 
 
 def test_the_stillness_window_is_0_15_s_around_the_frame():
-    speed_pattern = np.zeros(60, dtype=bool)
     wrist = np.zeros((60, 3))
     wrist[:, 0] = np.cumsum(np.where(np.arange(60) % 20 == 0, 0.05, 0.0))  # a jump every 20 frames (3 m/s)
     still = still_frames(wrist, FPS)
     # half window = round(0.15·60/2) = 4 (4.5 rounds to even); the jump between frames 19 and 20 makes
     # frame 19 fast (forward differences), so frames 15 … 23 are not still, 10 … 14 and 24 are
-    assert not still[15:24].any() and still[10:15].all() and still[24] and not speed_pattern.any()
+    assert not still[15:24].any() and still[10:15].all() and still[24]
 
 
 def test_a_zig_zag_hold_is_not_still_and_a_smooth_hold_is():

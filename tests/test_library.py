@@ -76,3 +76,25 @@ def test_quaternion_product():
     i = np.array([0.0, 1, 0, 0])
     j = np.array([0.0, 0, 1, 0])
     np.testing.assert_allclose(quat_multiply(i, j), [0, 0, 0, 1])  # i·j = k
+
+
+def test_expert_pairs_are_one_step_of_real_motion_drawn_from_every_clip(library):
+    """Black-box: the sampler must not pair a state with itself, nor draw from a few clips only."""
+    dt, n = 1 / 30, 600
+    feats, phase = library.sample_expert_pairs(n, dt, np.random.default_rng(2))
+    feats = feats.numpy().astype(np.float64)
+    d = len(library.joint_names)
+    size = feats.shape[1] // 2
+    q0, qd0, q1 = feats[:, 13:13 + d], feats[:, 13 + d:13 + 2 * d], feats[:, size + 13:size + 13 + d]
+    # s_t+1 is the clip dt later: its joint angles moved by about the joint velocity × dt
+    moving = np.abs(qd0) > 0.5
+    assert moving.sum() > 100
+    step = (q1 - q0)[moving] / dt
+    assert np.corrcoef(step, qd0[moving])[0, 1] > 0.9
+    assert np.median(np.abs(step - qd0[moving]) / np.abs(qd0[moving])) < 0.2
+    # each sample's joint angles lie on some clip's trajectory; those clips cover most of the library
+    frames = [library.state(np.full(c.num_frames, k), np.arange(c.num_frames) / c.fps).joint_pos
+              for k, c in enumerate(library.clips)]
+    owner = np.array([np.argmin([np.min(np.linalg.norm(f - q, axis=1)) for f in frames]) for q in q0[:200]])
+    assert len(np.unique(owner)) >= 0.5 * min(library.num_clips, 200)
+    assert phase.min() < 0.1 and phase.max() > 0.9  # the whole clip, not one moment
