@@ -87,7 +87,10 @@ def main(argv=None) -> int:
             print(json.dumps(point), flush=True)
             next_eval += args.eval_every
     Path(args.run).mkdir(parents=True, exist_ok=True)
-    runner.save(str(Path(args.run) / f"model_{iterations}.pt"))  # the name evaluation.policy looks for
+    runner.save(str(Path(args.run) / f"model_{iterations}.pt"))  # a full checkpoint (discriminator too)
+    from experiments.train import save_policy
+
+    save_policy(runner, Path(args.run) / "policy.pt", iterations)  # what evaluation loads (pointing_task.run_folder)
     import yaml  # what evaluation.policy.load_policy and benchmarks/discriminator_diagnosis.py read
 
     (Path(args.run) / "config.yaml").write_text(yaml.safe_dump(

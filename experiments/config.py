@@ -154,16 +154,9 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> dic
 
 def task_ids(exp: dict) -> list[str]:
     """The task of each policy: all clips, or one per cluster of the partition."""
-    from pointing_task.clusters import load_clusters
-    from pointing_task.registry import cluster_task_id
+    from pointing_task.run_folder import experiment_tasks
 
-    clusters = exp["clusters"]
-    if str(clusters) == "1":
-        return ["Pointing-All-v0"]
-    num = "natural" if clusters == "natural" else int(clusters)
-    dataset = exp["env"].get("dataset")
-    part = (load_clusters(dataset) if dataset else load_clusters()).partition(num)
-    return [cluster_task_id(k, num) for k in range(part.num_clusters)]
+    return experiment_tasks(exp["clusters"], exp["env"].get("dataset"))
 
 
 def train_cfg(exp: dict) -> dict:

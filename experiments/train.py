@@ -25,6 +25,7 @@ import yaml
 
 from experiments.config import ExperimentError, task_ids, train_cfg
 from experiments.validation import PolicyValidator
+from pointing_task.run_folder import POLICY_FILE, RunFolder  # the one rule for what is evaluated
 
 
 @functools.lru_cache(maxsize=1)
@@ -74,8 +75,6 @@ DISCRIMINATOR_STATS = ("amp_acc_policy", "amp_acc_expert", "amp_logit_policy", "
 """What train.json records of the discriminator at each validation (the mean over the iterations since
 the one before): its accuracy on policy and on expert pairs and its mean logits on each (rsl_amp)."""
 
-POLICY_FILE = "policy.pt"
-"""The inference-only checkpoint of a trained policy (actor and its observation normaliser)."""
 
 
 def save_policy(runner, path: Path, iteration: int) -> None:
@@ -93,15 +92,19 @@ def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
     """Copy the inference files (config.yaml, train.json, policy.pt, training curves) of every task of an
     experiment run folder (or of a MoGlow run) into ``dest``, replaced atomically: what ``experiments/policies/`` holds."""
     run = Path(run)
-    if (run / "moglow.pt").exists():  # a MoGlow run: one model, no per-task folders
+    folder = RunFolder(run)
+    if folder.is_moglow:  # a MoGlow run: one model, no per-task folders
+        if not folder.is_finished():
+            raise ExperimentError(f"{run}: the MoGlow run is not finished (needs config.yaml, train.json, moglow.pt)")
         return _ship_files(run, Path(dest), {".": ("config.yaml", "train.json", "moglow.pt")})
-    tasks = sorted(p.parent for p in run.glob("*/train.json"))
+    tasks = folder.expected_tasks()
     if not tasks:
-        raise ExperimentError(f"{run}: no finished policies (no */train.json)")
-    missing = [t.name for t in tasks if not (t / POLICY_FILE).exists()]
+        raise ExperimentError(f"{run}: no trained policies (no */config.yaml)")
+    missing = folder.unfinished(tasks)
     if missing:
-        raise ExperimentError(f"{run}: no {POLICY_FILE} for {', '.join(missing)}")
-    return _ship_files(run, Path(dest), {t.name: ("config.yaml", "train.json", POLICY_FILE) for t in tasks})
+        raise ExperimentError(f"{run}: not finished: {', '.join(missing)} (needs config.yaml, train.json and "
+                              f"{POLICY_FILE})")
+    return _ship_files(run, Path(dest), {t: ("config.yaml", "train.json", POLICY_FILE) for t in tasks})
 
 
 def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> list[Path]:
@@ -217,12 +220,12 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
 
 
 def finished(folder: Path, exp: dict) -> bool:
-    """Whether ``folder`` holds the experiment finished: a policy for every task, or a MoGlow model."""
+    """Whether ``folder`` holds the experiment finished (``pointing_task.run_folder``): a kept policy
+    for every task, or a MoGlow model."""
+    run = RunFolder(folder)
     if exp.get("model") == "moglow":
-        from experiments.moglow_train import MODEL_FILE
-
-        return (folder / MODEL_FILE).exists() and (folder / "train.json").exists()
-    return all((folder / t / "train.json").exists() and (folder / t / "config.yaml").exists() for t in task_ids(exp))
+        return run.is_moglow and run.is_finished()
+    return run.is_finished(task_ids(exp))
 
 
 def train_or_load(exp: dict, out: str | Path, shipped: str | Path | None, train: bool = False) -> tuple[Path, bool]:

@@ -19,8 +19,10 @@ from pointing_task.evaluation.systems import SHIPPED_POLICIES, Motion, System
 
 def default_moglow_run() -> Path:
     """``runs/moglow`` if trained here, else the shipped model."""
+    from pointing_task.run_folder import RunFolder
+
     local = Path("runs") / "moglow"
-    return local if (local / "moglow.pt").exists() else SHIPPED_POLICIES / "moglow"
+    return local if RunFolder(local).is_finished() else SHIPPED_POLICIES / "moglow"
 
 
 class MoGlowSystem(System):

@@ -62,16 +62,11 @@ def model_checkpoints(run: str | Path) -> list[Path]:
 
 
 def policy_checkpoint(run: str | Path) -> Path:
-    """The checkpoint of a task run folder that evaluation loads: ``policy.pt`` (actor only: the kept
-    iteration of a training run, what is shipped), else the newest ``model_<it>.pt`` (a run still
-    training, or one interrupted before it wrote policy.pt)."""
-    run = Path(run)
-    if (run / "policy.pt").exists():
-        return run / "policy.pt"
-    ckpts = model_checkpoints(run)
-    if ckpts:
-        return ckpts[-1]
-    raise FileNotFoundError(f"{run}: no model_*.pt or policy.pt checkpoint")
+    """The checkpoint of a task folder that evaluation loads: always its kept ``policy.pt``
+    (``pointing_task.run_folder``); a folder without one is not finished (RunNotFinished)."""
+    from pointing_task.run_folder import RunFolder
+
+    return RunFolder(run).checkpoint()
 
 
 # the task and the machine decide these; everything else is replayed as the policy was trained
@@ -117,12 +112,19 @@ class PolicySystem(System):
     kind = "physics"
 
     def __init__(self, run: str | Path):
+        from pointing_task.run_folder import RunFolder, RunNotFinished
+
         self.run = Path(run)
-        tasks = sorted(p.parent for p in self.run.glob("*/config.yaml"))
-        if not tasks:
+        folder = RunFolder(self.run)
+        expected = folder.expected_tasks()
+        if not expected:
             raise FileNotFoundError(f"{self.run}: no trained policies (no */config.yaml); run `pointing train`")
-        self.tasks = {p.name: p for p in tasks}
-        exp = yaml.safe_load((tasks[0] / "config.yaml").read_text())["experiment"]
+        missing = folder.unfinished(expected)
+        if missing:
+            raise RunNotFinished(f"{self.run}: not finished: {', '.join(missing)} (no train.json or policy.pt); "
+                                 "let training finish or `pointing train EXP --resume RUN`")
+        self.tasks = {t: self.run / t for t in expected}
+        exp = yaml.safe_load((self.tasks[expected[0]] / "config.yaml").read_text())["experiment"]
         self.num_clusters = exp["clusters"]
         self._policies: dict = {}
 

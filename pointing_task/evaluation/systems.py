@@ -162,9 +162,12 @@ SHIPPED_POLICIES = Path(__file__).resolve().parents[2] / "experiments" / "polici
 
 
 def default_policy_run(name: str) -> Path:
-    """Where system ``name`` loads from: ``runs/<name>`` if trained here, else the shipped policies."""
+    """Where system ``name`` loads from: ``runs/<name>`` if a finished run is there
+    (``pointing_task.run_folder``; a run still training is not), else the shipped policies."""
+    from pointing_task.run_folder import RunFolder
+
     local = Path("runs") / name
-    return local if any(local.glob("*/config.yaml")) else SHIPPED_POLICIES / name
+    return local if RunFolder(local).is_finished() else SHIPPED_POLICIES / name
 
 
 def _policy_system(name: str, run: str | None = None) -> System:
