@@ -9,7 +9,7 @@ setup(
     long_description=open("README.md", encoding="utf-8").read(),
     long_description_content_type="text/markdown",
     python_requires=">=3.10",
-    packages=find_packages(include=["pointing_task*", "rsl_amp*", "motions*", "experiments*"]),
+    packages=find_packages(include=["pointing_task*", "rsl_amp*", "motions*", "moglow*", "experiments*"]),
     package_data={"pointing_task": ["study/static/*.*", "study/static/vendor/*.json", "study/static/vendor/*/*",
                                     "study/static/vendor/three/addons/webxr/*"],
                   "motions": ["synthetic/*.npz", "synthetic/*.json", "bvh_maps/*.yaml"],

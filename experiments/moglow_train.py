@@ -16,8 +16,8 @@ Experiment keys (an unknown key at any level is an error naming it)::
     patience: 0                   # stop after this many validations without a new best (0: never)
     threads: 2                    # torch threads
     temperature: 1.0              # sampling temperature of the evaluation system
-    moglow: {...}                 # motions.moglow.MoGlowConfig fields (flow_steps, hidden, history, ...)
-    windows: {...}                # motions.moglow_data.WindowSpec fields
+    moglow: {...}                 # moglow.model.MoGlowConfig fields (flow_steps, hidden, history, ...)
+    windows: {...}                # moglow.data.WindowSpec fields
 
 Run folder ``OUT/<name>/``: ``config.yaml``, TensorBoard events, ``checkpoint.pt`` (everything a
 resume needs: model, optimiser, step, RNG, best), ``moglow.pt`` (the best validation step: weights,
@@ -41,6 +41,7 @@ import torch
 import yaml
 
 from experiments.config import ExperimentError
+from moglow.checkpoint import CHECKPOINT, MODEL_FILE, save_model_file  # the format lives in moglow/
 
 MOGLOW_DEFAULTS = {
     "name": "moglow", "model": "moglow", "steps": 4000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
@@ -49,13 +50,12 @@ MOGLOW_DEFAULTS = {
     "moglow": {}, "windows": {}, "dataset": None,
 }
 SELECT_BY = ("val_r_pt", "val_nll")
-CHECKPOINT, MODEL_FILE = "checkpoint.pt", "moglow.pt"
 
 
 def load_moglow_experiment(raw: dict, where: str) -> dict:
     """The MoGlow experiment dict: defaults merged, every key and value checked."""
-    from motions.moglow import MoGlowConfig
-    from motions.moglow_data import WindowSpec
+    from moglow.model import MoGlowConfig
+    from moglow.data import WindowSpec
 
     unknown = sorted(set(raw) - set(MOGLOW_DEFAULTS))
     if unknown:
@@ -102,26 +102,6 @@ def _dataset(exp: dict):
     return load_dataset(exp["dataset"] or DEFAULT_DATASET)
 
 
-def save_model_file(path: Path, model, exp: dict, meta: dict, step: int, val_nll: float) -> None:
-    from motions.clip import atomic_write_bytes
-
-    buf = io.BytesIO()
-    torch.save({"state_dict": model.state_dict(), "config": dataclasses.asdict(model.cfg), "meta": meta,
-                "temperature": exp["temperature"], "step": step, "val_nll_bits": val_nll}, buf)
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def load_model_file(path: str | Path):
-    """(model in eval mode, meta, temperature) of a ``moglow.pt``."""
-    from motions.moglow import MoGlow, MoGlowConfig
-
-    d = torch.load(path, weights_only=False, map_location="cpu")
-    model = MoGlow(MoGlowConfig(**d["config"]))
-    model.load_state_dict(d["state_dict"])
-    model.eval()
-    return model, d["meta"], float(d["temperature"])
-
-
 def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
                  progress: bool = True) -> dict:
     """Train (or continue) the MoGlow baseline; return its train.json facts."""
@@ -130,8 +110,8 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
 
     from experiments.train import _commit
     from motions.clip import atomic_write_bytes
-    from motions.moglow import MoGlow, MoGlowConfig
-    from motions.moglow_data import WindowSpec, build_data, validation_windows
+    from moglow.model import MoGlow, MoGlowConfig
+    from moglow.data import WindowSpec, build_data, validation_windows
 
     run = Path(resume) if resume is not None else Path(out) / exp["name"]
     if resume is not None and not (run / CHECKPOINT).exists():
@@ -221,7 +201,7 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
                 loss_sum, loss_n = 0.0, 0
                 if score(val, val_r_pt) > best["score"]:
                     best = {"val_nll_bits": val, "val_r_pt": val_r_pt, "score": score(val, val_r_pt), "step": step}
-                    save_model_file(run / MODEL_FILE, model, exp, data.meta(), step, val)
+                    save_model_file(run / MODEL_FILE, model, data.meta(), exp["temperature"], step, val)
                 save_checkpoint()
                 if exp["patience"] and step - best["step"] >= exp["patience"] * exp["validate_every"]:
                     stopped = step

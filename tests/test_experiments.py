@@ -22,7 +22,7 @@ def test_every_experiment_loads_and_builds(path):
 
     exp = load_experiment(path)
     if exp.get("model") == "moglow":  # the supervised baseline: its model builds from the YAML
-        from motions.moglow import MoGlow, MoGlowConfig
+        from moglow.model import MoGlow, MoGlowConfig
 
         model = MoGlow(MoGlowConfig(**exp["moglow"]))
         assert len(model.steps) == exp["moglow"].get("flow_steps", 8) and exp["patience"] >= 0

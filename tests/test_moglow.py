@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from motions.moglow import ActNorm, InvertibleLinearLU, MoGlow, MoGlowConfig
+from moglow.model import ActNorm, InvertibleLinearLU, MoGlow, MoGlowConfig
 
 TINY = MoGlowConfig(pose_dim=6, control_dim=4, history=3, lookahead=2, flow_steps=3, hidden=16, data_dropout=0.5)
 
@@ -128,7 +128,7 @@ def test_conditioning_is_used():
 
 def test_data_windows_follow_the_paper():
     from motions.dataset import load_dataset
-    from motions.moglow_data import build_data, clip_sequence, poses_to_qpos, validation_windows, WindowSpec
+    from moglow.data import build_data, clip_sequence, poses_to_qpos, validation_windows, WindowSpec
 
     ds = load_dataset()
     train = ds.split("train")

@@ -1,10 +1,7 @@
-"""The MoGlow baseline as a system of the evaluation module.
-
-For every target, MoGlow is given the control idle → pointing indicator on for the training clips'
-median span → idle, with the target in the character frame, and samples the poses of all targets
-in one batch (autoregressive over frames, batched over targets). Poses are joint angles, so the
-keypoints come from forward kinematics of the humanoid exactly, at 20 fps. MoGlow has no hand input:
-the pointing hand is the one whose wrist travels furthest from its start.
+"""The MoGlow baseline as a system of the evaluation module: a thin adapter from
+:func:`moglow.synthesis.synthesize` (joint angles at 20 fps) to :class:`Motion` (keypoints by forward
+kinematics of the humanoid, exactly). MoGlow has no hand input: the pointing hand is the one whose
+wrist travels furthest from its start.
 """
 
 from __future__ import annotations
@@ -12,7 +9,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from pointing_task.evaluation.systems import SHIPPED_POLICIES, Motion, System
 
@@ -31,14 +27,14 @@ class MoGlowSystem(System):
 
     kind = "kinematic"
 
-    def __init__(self, model, meta: dict, temperature: float = 1.0, seed: int = 0, run: Path | None = None):
+    def __init__(self, model, meta, temperature: float = 1.0, seed: int = 0, run: Path | None = None):
         self.model, self.meta, self.temperature, self.seed, self.run = model, meta, float(temperature), seed, run
         if not self.temperature > 0:
             raise ValueError(f"temperature must be positive, got {self.temperature}")
 
     @classmethod
     def load(cls, run: str | Path | None = None, temperature: float | None = None, seed: int = 0) -> "MoGlowSystem":
-        from experiments.moglow_train import MODEL_FILE, load_model_file
+        from moglow.checkpoint import MODEL_FILE, load_model_file
 
         run = Path(run) if run is not None else default_moglow_run()
         path = run / MODEL_FILE if run.is_dir() else run
@@ -57,27 +53,11 @@ class MoGlowSystem(System):
         return {"run": str(self.run), "temperature": self.temperature, "policies": {"moglow": train} if train else {}}
 
     def generate(self, targets: np.ndarray) -> list[Motion]:
+        from moglow.synthesis import synthesize
         from motions.kinematics import farthest_travelling_hand, full_body_kinematics
-        from motions.moglow_data import (Standardizer, poses_to_qpos, synthesis_controls,
-                                         to_character_frame)
 
-        targets = np.atleast_2d(np.asarray(targets, dtype=np.float64))
-        meta = self.meta
-        local = to_character_frame(np.asarray(meta["template_qpos"]), targets)
-        ctrl, _, _ = synthesis_controls(meta, local)
-        init = Standardizer.from_dict(meta["pose_scaler"]).apply(np.asarray(meta["init_pose"]))
-        history = np.broadcast_to(init, (len(targets), self.model.cfg.history, len(init))).astype(np.float32)
-        gen = torch.Generator().manual_seed(self.seed)
-        threads = torch.get_num_threads()
-        torch.set_num_threads(1)  # batched over targets already; one thread stays fast on a busy machine
-        try:
-            poses = self.model.sample(torch.from_numpy(ctrl), torch.from_numpy(history.copy()),
-                                      temperature=self.temperature, generator=gen).numpy()
-        finally:
-            torch.set_num_threads(threads)
-        qpos = poses_to_qpos(meta, poses)
+        qpos, fps = synthesize(self.model, self.meta, targets, self.temperature, self.seed)
         fk = full_body_kinematics()
-        fps = float(meta["spec"]["fps"])
         out = []
         for q in qpos:
             kp = fk.keypoints(q)

@@ -138,11 +138,42 @@ class MoGlowData:
     template_qpos: np.ndarray
     """(37,) a clip's first qpos: root and legs for the generated poses."""
 
-    def meta(self) -> dict:
-        """The JSON facts a checkpoint needs to synthesise (scalers, timing, template)."""
+    def meta(self) -> "MoGlowMeta":
+        """What a checkpoint needs to synthesise (scalers, timing, template)."""
+        return MoGlowMeta(self.pose_scaler, self.target_scaler, self.spec, self.lead_s, self.span_s,
+                          np.asarray(self.init_pose, dtype=np.float64), np.asarray(self.template_qpos, dtype=np.float64))
+
+
+@dataclasses.dataclass(frozen=True)
+class MoGlowMeta:
+    """The data facts a trained model is synthesised with (stored in its checkpoint, as JSON types)."""
+
+    pose_scaler: Standardizer
+    target_scaler: Standardizer
+    spec: WindowSpec
+    lead_s: float
+    """Median idle before the raise, seconds: when the synthesis control turns the indicator on."""
+    span_s: float
+    """Median raise-start → rest span, seconds: how long the indicator stays on."""
+    init_pose: np.ndarray
+    """(D,) the mean first pose, rad (the synthesis history)."""
+    template_qpos: np.ndarray
+    """(37,) a clip's first qpos: root and legs for the generated poses."""
+
+    def to_dict(self) -> dict:
         return {"pose_scaler": self.pose_scaler.to_dict(), "target_scaler": self.target_scaler.to_dict(),
-                "spec": dataclasses.asdict(self.spec), "lead_s": self.lead_s, "span_s": self.span_s,
-                "init_pose": self.init_pose.tolist(), "template_qpos": self.template_qpos.tolist()}
+                "spec": dataclasses.asdict(self.spec), "lead_s": float(self.lead_s), "span_s": float(self.span_s),
+                "init_pose": np.asarray(self.init_pose).tolist(), "template_qpos": np.asarray(self.template_qpos).tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "MoGlowMeta":
+        missing = sorted({"pose_scaler", "target_scaler", "spec", "lead_s", "span_s", "init_pose", "template_qpos"}
+                         - set(d))
+        if missing:
+            raise ValueError(f"MoGlow checkpoint metadata lacks {', '.join(missing)}")
+        return cls(Standardizer.from_dict(d["pose_scaler"]), Standardizer.from_dict(d["target_scaler"]),
+                   WindowSpec(**d["spec"]), float(d["lead_s"]), float(d["span_s"]),
+                   np.asarray(d["init_pose"], dtype=np.float64), np.asarray(d["template_qpos"], dtype=np.float64))
 
 
 def windows(sequences: list[tuple[np.ndarray, np.ndarray, np.ndarray]], spec: WindowSpec):
@@ -188,25 +219,24 @@ def validation_windows(data: MoGlowData, clips: list[Clip]) -> tuple[np.ndarray,
     return standardise(data, poses, targets, inds)
 
 
-def synthesis_controls(meta: dict, targets_character: np.ndarray) -> tuple[np.ndarray, int, int]:
+def synthesis_controls(meta: MoGlowMeta, targets_character: np.ndarray) -> tuple[np.ndarray, int, int]:
     """(B, N, 4) standardised controls for gestures at the given character-frame targets: idle,
     the indicator on for the median span, ``tail_s`` idle; plus the frames the indicator turns on/off."""
-    spec = WindowSpec(**meta["spec"])
-    on = int(round(meta["lead_s"] * spec.fps))
-    off = on + int(round(meta["span_s"] * spec.fps))
+    spec = meta.spec
+    on = int(round(meta.lead_s * spec.fps))
+    off = on + int(round(meta.span_s * spec.fps))
     n = off + int(round(spec.tail_s * spec.fps))
-    scaler = Standardizer.from_dict(meta["target_scaler"])
-    t = scaler.apply(np.atleast_2d(targets_character))
+    t = meta.target_scaler.apply(np.atleast_2d(targets_character))
     ind = -np.ones(n)
     ind[on:off] = 1.0
     ctrl = np.concatenate([np.repeat(t[:, None], n, 1), np.broadcast_to(ind[None, :, None], (len(t), n, 1))], -1)
     return ctrl.astype(np.float32), on, off
 
 
-def poses_to_qpos(meta: dict, poses_std: np.ndarray) -> np.ndarray:
+def poses_to_qpos(meta: MoGlowMeta, poses_std: np.ndarray) -> np.ndarray:
     """(B, N, D) standardised poses → (B, N, 37) full-body qpos (root and legs from the template)."""
-    poses = Standardizer.from_dict(meta["pose_scaler"]).invert(np.asarray(poses_std, dtype=np.float64))
-    qpos = np.broadcast_to(np.asarray(meta["template_qpos"]), poses.shape[:2] + (len(meta["template_qpos"]),)).copy()
+    poses = meta.pose_scaler.invert(np.asarray(poses_std, dtype=np.float64))
+    qpos = np.broadcast_to(meta.template_qpos, poses.shape[:2] + (len(meta.template_qpos),)).copy()
     model = build_model("upper_body")
     lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]  # upper-body hinges, in pose order
     qpos[..., pose_columns()] = np.clip(poses, lo, hi)
