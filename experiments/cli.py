@@ -21,20 +21,13 @@ import os
 import sys
 from pathlib import Path
 
+from experiments.errors import CommandError, ExperimentError, progress_printer as _progress
+
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: offscreen rendering on headless machines
 
 EXIT_USAGE = 2
 
 
-class CommandError(Exception):
-    """A user-facing failure: printed as one line, exit status 2."""
-
-
-def _progress(label: str):
-    def report(done: int, total: int) -> None:
-        if done == total or done % max(1, total // 10) == 0:
-            print(f"{label}: {done}/{total}", file=sys.stderr, flush=True)
-    return report
 
 
 def cmd_synth(args: argparse.Namespace) -> None:
@@ -401,7 +394,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from motions.bvh import BVHError
     from motions.clip import ClipFormatError
-    from experiments.config import ExperimentError
     from pointing_task.clusters import ClusterError
     from pointing_task.registry import TaskError
     from pointing_task.config import TargetError

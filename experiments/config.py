@@ -30,6 +30,8 @@ from pathlib import Path
 
 import yaml
 
+from experiments.errors import ExperimentError  # noqa: F401  (re-exported: experiments.config.ExperimentError)
+
 DEFAULTS = {
     "name": None,
     "clusters": 1,
@@ -51,10 +53,6 @@ DEFAULTS = {
 }
 RUNNER_KEYS = {"num_steps_per_env", "save_interval"}
 MODEL_KEYS = {"class_name", "hidden_dims", "activation", "obs_normalization", "distribution_cfg"}
-
-
-class ExperimentError(ValueError):
-    """A bad experiment file or override."""
 
 
 def _merge(base: dict, over: dict, where: str, strict_keys: set | None) -> dict:
@@ -122,7 +120,7 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None) -> dic
         node[parts[-1]] = yaml.safe_load(value)
     model = raw.pop("model", "amp")
     if model == "moglow":  # the supervised baseline has its own keys (experiments/moglow_train.py)
-        from experiments.moglow_train import load_moglow_experiment
+        from experiments.moglow_config import load_moglow_experiment
 
         return load_moglow_experiment({**raw, "model": model}, str(path))
     if model != "amp":

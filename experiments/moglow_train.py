@@ -27,7 +27,6 @@ Gradients are clipped by value (5) and then by norm (100), as in the reference c
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import io
 import json
@@ -40,54 +39,9 @@ import numpy as np
 import torch
 import yaml
 
-from experiments.config import ExperimentError
+from experiments.errors import ExperimentError, git_commit
+from experiments.moglow_config import MOGLOW_DEFAULTS, SELECT_BY, load_moglow_experiment  # noqa: F401
 from moglow.checkpoint import CHECKPOINT, MODEL_FILE, save_model_file  # the format lives in moglow/
-
-MOGLOW_DEFAULTS = {
-    "name": "moglow", "model": "moglow", "steps": 4000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
-    "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "patience": 0, "threads": 2,
-    "temperature": 1.0, "select_by": "val_r_pt",
-    "moglow": {}, "windows": {}, "dataset": None,
-}
-SELECT_BY = ("val_r_pt", "val_nll")
-
-
-def load_moglow_experiment(raw: dict, where: str) -> dict:
-    """The MoGlow experiment dict: defaults merged, every key and value checked."""
-    from moglow.model import MoGlowConfig
-    from moglow.data import WindowSpec
-
-    unknown = sorted(set(raw) - set(MOGLOW_DEFAULTS))
-    if unknown:
-        raise ExperimentError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(MOGLOW_DEFAULTS)}")
-    exp = {**copy.deepcopy(MOGLOW_DEFAULTS), **copy.deepcopy(raw)}
-    for key, cls in (("moglow", MoGlowConfig), ("windows", WindowSpec)):
-        if not isinstance(exp[key], dict):
-            raise ExperimentError(f"{where}: {key} must be a mapping")
-        fields = {f.name for f in dataclasses.fields(cls)}
-        bad = sorted(set(exp[key]) - fields)
-        if bad:
-            raise ExperimentError(f"{where}: unknown key {key}.{bad[0]!r}; allowed: {sorted(fields)}")
-        try:
-            cls(**exp[key])
-        except (TypeError, ValueError) as e:
-            raise ExperimentError(f"{where}: {e}") from None
-    for key in ("steps", "batch_size", "validate_every", "threads"):
-        if not isinstance(exp[key], int) or exp[key] < 1:
-            raise ExperimentError(f"{where}: {key} must be a positive integer, got {exp[key]!r}")
-    if not isinstance(exp["patience"], int) or exp["patience"] < 0:
-        raise ExperimentError(f"{where}: patience must be an integer ≥ 0, got {exp['patience']!r}")
-    if not isinstance(exp["warmup_steps"], int) or exp["warmup_steps"] < 1:
-        raise ExperimentError(f"{where}: warmup_steps must be a positive integer, got {exp['warmup_steps']!r}")
-    for key in ("learning_rate", "min_learning_rate", "temperature"):
-        if not isinstance(exp[key], (int, float)) or not exp[key] > 0:
-            raise ExperimentError(f"{where}: {key} must be a positive number, got {exp[key]!r}")
-    if exp["select_by"] not in SELECT_BY:
-        raise ExperimentError(f"{where}: select_by must be one of {SELECT_BY}, got {exp['select_by']!r}")
-    if not isinstance(exp["name"], str) or not exp["name"]:
-        raise ExperimentError(f"{where}: 'name' (a string) is required")
-    return exp
-
 
 def noam_lr(step: int, lr: float, warmup: int, min_lr: float) -> float:
     """lr·√warmup·min(step·warmup^−1.5, step^−0.5) (peak ``lr`` at ``warmup``), floored at ``min_lr`` after it."""
@@ -108,7 +62,6 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
-    from experiments.train import _commit
     from motions.clip import atomic_write_bytes
     from moglow.model import MoGlow, MoGlowConfig
     from moglow.data import WindowSpec, build_data, validation_windows
@@ -213,7 +166,7 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
              "best_val_nll_bits": best["val_nll_bits"], "best_val_r_pt": best["val_r_pt"],
              "select_by": exp["select_by"], "parameters": params,
              "train_windows": int(len(poses)), "val_windows": int(len(vp)),
-             "samples": step * exp["batch_size"], "commit": _commit()}
+             "samples": step * exp["batch_size"], "commit": git_commit()}
     atomic_write_bytes(run / "train.json", (json.dumps(facts, indent=1) + "\n").encode())
     return facts
 

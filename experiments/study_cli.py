@@ -14,7 +14,7 @@ import secrets
 import sys
 from pathlib import Path
 
-from experiments.cli import CommandError, _progress
+from experiments.errors import CommandError, progress_printer as _progress
 
 DEFAULT_STIMULI = "study_stimuli"
 ADMIN_ENV = "POINTING_STUDY_ADMIN_TOKEN"

@@ -10,11 +10,9 @@ checkpoint. Collection runs on one torch thread, the update on ``update_threads`
 from __future__ import annotations
 
 import copy
-import functools
 import io
 import json
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -23,20 +21,10 @@ from pathlib import Path
 import torch
 import yaml
 
-from experiments.config import ExperimentError, task_ids, train_cfg
+from experiments.config import task_ids, train_cfg
+from experiments.errors import ExperimentError, git_commit
 from experiments.validation import PolicyValidator
 from pointing_task.run_folder import POLICY_FILE, RunFolder  # the one rule for what is evaluated
-
-
-@functools.lru_cache(maxsize=1)
-def _commit() -> str:
-    """HEAD when this process first asks (before its first training): the code it loaded, even if a
-    commit is made while it trains."""
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def use_update_threads(runner, threads: int, record: dict | None = None, on_update=None) -> None:
@@ -156,7 +144,7 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
     if resume:
         runner.load(str(latest_checkpoint(run)))
     total = exp["iterations"]
-    commit = _commit()
+    commit = git_commit()
     first = runner.current_learning_iteration + 1 if resume else 0
     validator = PolicyValidator(task_id, exp, exp["validation_targets"]) if exp["validate_every"] else None
     kept: dict = {}

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import yaml
 
+SHIPPED_POLICIES = Path(__file__).resolve().parents[1] / "experiments" / "policies"
+"""The trained policies that come with the repository (``experiments/policies/<experiment>/``)."""
 CONFIG_FILE = "config.yaml"
 FACTS_FILE = "train.json"
 POLICY_FILE = "policy.pt"

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pointing_task.evaluation.systems import SHIPPED_POLICIES, Motion, System
+from pointing_task.evaluation.motion import Motion, System
+from pointing_task.run_folder import SHIPPED_POLICIES
 
 
 def default_moglow_run() -> Path:

@@ -20,7 +20,7 @@ import yaml
 
 from motions.humanoid import hinge_names, keypoint_names
 from motions.kinematics import full_body_qpos_names
-from pointing_task.evaluation.systems import Motion, System
+from pointing_task.evaluation.motion import Motion, System
 
 
 def _full_body_qpos(env, qpos: np.ndarray) -> np.ndarray:

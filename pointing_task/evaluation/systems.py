@@ -11,7 +11,6 @@ environment in batch.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from pathlib import Path
@@ -19,57 +18,9 @@ from typing import Callable
 
 import numpy as np
 
-from motions.clip import Clip
 from motions.dataset import DEFAULT_DATASET, load_dataset
-
-
-@dataclasses.dataclass
-class Motion:
-    """One generated gesture."""
-
-    keypoints: np.ndarray
-    """(T, K, 3) world positions, metres."""
-    keypoint_names: tuple[str, ...]
-    """(K,) names (the clip format's keypoint names)."""
-    fps: float
-    """Frames per second."""
-    hand: str
-    """The pointing hand, ``"left"`` or ``"right"``."""
-    qpos: np.ndarray | None = None
-    """(T, 37) full-body qpos when the system has it (rendering), else None."""
-
-    def keypoint(self, name: str) -> np.ndarray:
-        """(T, 3) trajectory of one keypoint."""
-        return self.keypoints[:, self.keypoint_names.index(name)]
-
-    def pointing_arm(self) -> tuple[np.ndarray, np.ndarray]:
-        """(T, 3) elbow and wrist of the pointing hand."""
-        return self.keypoint(f"{self.hand}_elbow"), self.keypoint(f"{self.hand}_wrist")
-
-    def accuracy(self, target: np.ndarray):
-        """The paper's accuracy of this gesture at ``target`` (:func:`pointing_accuracy`)."""
-        from pointing_task.evaluation.accuracy import pointing_accuracy
-
-        return pointing_accuracy(*self.pointing_arm(), target, self.fps)
-
-    @classmethod
-    def from_clip(cls, clip: Clip) -> "Motion":
-        return cls(clip.keypoints.astype(np.float64), tuple(clip.keypoint_names), float(clip.fps), clip.hand,
-                   clip.qpos.astype(np.float64))
-
-
-class System:
-    """Base class: ``generate(targets)`` maps (N, 3) world targets to N motions."""
-
-    name = "system"
-    kind = "kinematic"
-
-    def describe(self) -> dict:
-        """JSON facts about where the system comes from (metrics.json, the report)."""
-        return {}
-
-    def generate(self, targets: np.ndarray) -> list[Motion]:
-        raise NotImplementedError
+from pointing_task.evaluation.motion import Motion, System
+from pointing_task.run_folder import SHIPPED_POLICIES
 
 
 class GTNearestNeighbour(System):
@@ -157,10 +108,6 @@ register_system("gt_nn", GTNearestNeighbour)
 register_system("ik", IKPointer)
 
 
-SHIPPED_POLICIES = Path(__file__).resolve().parents[2] / "experiments" / "policies"
-"""The trained policies that come with the repository (``experiments/policies/<experiment>/``)."""
-
-
 def default_policy_run(name: str) -> Path:
     """Where system ``name`` loads from: ``runs/<name>`` if a finished run is there
     (``pointing_task.run_folder``; a run still training is not), else the shipped policies."""
@@ -189,5 +136,5 @@ def _moglow_system(run: str | None = None, temperature: float | None = None, see
 register_system("moglow", _moglow_system)
 
 
-__all__ = ("Motion", "System", "GTNearestNeighbour", "IKPointer", "load_system",
+__all__ = ("Motion", "System", "SHIPPED_POLICIES", "GTNearestNeighbour", "IKPointer", "load_system",
                           "register_system", "list_systems")
