@@ -135,9 +135,6 @@ def cmd_eval(args: argparse.Namespace) -> None:
     from pointing_task.evaluation.run import evaluate, print_progress
     from pointing_task.evaluation.systems import list_systems
 
-    unknown = [s for s in args.systems if s not in list_systems()]
-    if unknown:
-        raise CommandError(f"unknown system(s) {', '.join(unknown)}; available: {', '.join(list_systems())}")
     if args.grid_per_axis < 2 or args.referential_targets < 1 or args.observers < 1:
         raise CommandError("--grid-per-axis must be ≥ 2, --referential-targets and --observers ≥ 1")
     options = {}
@@ -146,6 +143,9 @@ def cmd_eval(args: argparse.Namespace) -> None:
         if not sep or name not in args.systems:
             raise CommandError(f"--policy-run {item!r}: expected SYSTEM=RUN_FOLDER for one of --systems")
         options[name] = {"run": run}
+    unknown = [s for s in args.systems if s not in options and s not in list_systems()]
+    if unknown:
+        raise CommandError(f"unknown system(s) {', '.join(unknown)}; available: {', '.join(list_systems())}")
     metrics = evaluate(args.systems, args.out, dataset=args.dataset, grid_per_axis=args.grid_per_axis,
                        referential_targets=args.referential_targets, observers=args.observers, seed=args.seed,
                        system_options=options, progress=print_progress)
@@ -193,14 +193,14 @@ def cmd_point(args: argparse.Namespace) -> None:
     from pointing_task.config import validate_targets
     from pointing_task.evaluation.systems import list_systems, load_system
 
-    if args.system not in list_systems():
+    if args.policy_run and args.system in ("gt_nn", "ik"):
+        raise CommandError(f"--policy-run is for trained systems, not {args.system!r}")
+    if not args.policy_run and args.system not in list_systems():
         raise CommandError(f"unknown system {args.system!r}; available: {', '.join(list_systems())}")
     for path, suffixes in ((args.out, (".npz",)), (args.video, (".mp4", ".gif"))):
         if path and Path(path).suffix.lower() not in suffixes:
             raise CommandError(f"{path}: must end in {' or '.join(suffixes)}")
     target = validate_targets(np.array([[args.x, args.y, args.z]], dtype=np.float64))[0]
-    if args.policy_run and not args.system.startswith("amp_"):
-        raise CommandError(f"--policy-run is for the trained systems (amp_*), not {args.system!r}")
     motion = load_system(args.system, **({"run": args.policy_run} if args.policy_run else {})).generate(target[None])[0]
     acc = motion.accuracy(target)
     if args.out:
@@ -230,27 +230,19 @@ def cmd_ship(args: argparse.Namespace) -> None:
         print(f"shipped {path}")
 
 
-MAIN_EXPERIMENTS = ("amp_no_runtime", "amp_base", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8", "moglow")
-
-
 def cmd_main(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
-    from experiments.train import train_or_load
+    from experiments.kinds import experiment_path, train_or_load
     from pointing_task.evaluation.report import build_report
     from pointing_task.evaluation.run import evaluate, print_progress
-    from pointing_task.evaluation.systems import SHIPPED_POLICIES
 
-    here = Path(__file__).parent
     runs = {}
-    for name in args.experiments:
-        path = here / f"{name}.yaml"
-        if not path.exists():
-            raise CommandError(f"no experiment {name!r} ({path}); available: {', '.join(MAIN_EXPERIMENTS)}")
-        exp = load_experiment(path)
-        folder, trained = train_or_load(exp, args.out, SHIPPED_POLICIES / name, train=args.train)
-        print(f"{name}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
-        runs[name] = folder
-    systems = ["gt_nn", "ik", *args.experiments]
+    for given in args.experiments:  # a name in experiments/ (discovered) or a path to a YAML
+        exp = load_experiment(experiment_path(given))
+        folder, trained = train_or_load(exp, args.out, train=args.train)
+        print(f"{exp['name']}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
+        runs[exp["name"]] = folder
+    systems = ["gt_nn", "ik", *runs]
     out = Path(args.out)
     evaluate(systems, out / "eval", seed=args.seed, system_options={n: {"run": str(r)} for n, r in runs.items()},
              grid_per_axis=args.grid_per_axis, referential_targets=args.referential_targets,
@@ -262,22 +254,18 @@ def cmd_main(args: argparse.Namespace) -> None:
 
 def cmd_train(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
-    from experiments.train import train_experiment
+    from experiments.kinds import experiment_kind
 
     exp = load_experiment(args.experiment, args.set)
-    if exp.get("model") == "moglow":
-        from experiments.moglow_train import train_moglow
-
-        facts = train_moglow(exp, args.out, resume=args.resume)
-        print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min; kept step {facts['best_step']} "
-              f"(by {facts['select_by']}): validation NLL {facts['best_val_nll_bits']:.2f} bits/frame, r_pt "
-              f"{facts['best_val_r_pt']:.3f}; {facts['parameters'] / 1e6:.2f} M parameters; "
-              f"run {Path(args.resume) if args.resume else Path(args.out) / exp['name']}")
-        return
-    for facts in train_experiment(exp, args.out, resume=args.resume):
-        print(f"{facts['task']}: {facts['iterations']} iterations, {facts['samples'] / 1e6:.2f} M samples, "
-              f"{facts['seconds'] / 60:.1f} min")
-    print(f"runs under {Path(args.out) / exp['name']}")
+    for facts in experiment_kind(exp).train(exp, args.out, resume=args.resume):
+        if "steps" in facts:  # MoGlow
+            print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min; kept step {facts['best_step']} "
+                  f"(by {facts['select_by']}): validation NLL {facts['best_val_nll_bits']:.2f} bits/frame, r_pt "
+                  f"{facts['best_val_r_pt']:.3f}; {facts['parameters'] / 1e6:.2f} M parameters")
+        else:
+            print(f"{facts['task']}: {facts['iterations']} iterations, {facts['samples'] / 1e6:.2f} M samples, "
+                  f"{facts['seconds'] / 60:.1f} min")
+    print(f"run {Path(args.resume) if args.resume else Path(args.out) / exp['name']}")
 
 
 def _add_evaluation_size_args(p: argparse.ArgumentParser) -> None:
@@ -309,9 +297,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs", help="runs folder (default runs/)")
     p.set_defaults(func=cmd_train)
 
+    from experiments.kinds import PAPER_EXPERIMENTS
+
     p = sub.add_parser("main", help="the main job: train-or-load every variant → evaluate → report PDF")
-    p.add_argument("--experiments", nargs="+", default=list(MAIN_EXPERIMENTS),
-                   help="experiments/<name>.yaml systems (default: the five AMP variants and moglow)")
+    p.add_argument("--experiments", nargs="+", default=list(PAPER_EXPERIMENTS),
+                   help="experiment names (any experiments/<name>.yaml) or paths to YAML files "
+                        "(default: the paper's five AMP variants and moglow)")
     p.add_argument("--train", action="store_true", help="train even where runs/ or shipped policies exist")
     p.add_argument("--out", default="runs", help="runs folder: <name>/ policies, eval/, report.pdf")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed")

@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from experiments.config import task_ids, train_cfg
+from experiments.amp_config import task_ids, train_cfg
 from experiments.errors import ExperimentError, git_commit
 from experiments.validation import PolicyValidator
 from pointing_task.run_folder import POLICY_FILE, RunFolder  # the one rule for what is evaluated
@@ -205,30 +205,3 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
             return [train_task(exp, resume.name, resume, resume=True)]
         return [train_task(exp, t, resume / t, resume=True) for t in tasks]
     return [train_task(exp, t, root / t) for t in tasks]
-
-
-def finished(folder: Path, exp: dict) -> bool:
-    """Whether ``folder`` holds the experiment finished (``pointing_task.run_folder``): a kept policy
-    for every task, or a MoGlow model."""
-    run = RunFolder(folder)
-    if exp.get("model") == "moglow":
-        return run.is_moglow and run.is_finished()
-    return run.is_finished(task_ids(exp))
-
-
-def train_or_load(exp: dict, out: str | Path, shipped: str | Path | None, train: bool = False) -> tuple[Path, bool]:
-    """The folder of the experiment's policies (or MoGlow model) and whether they were trained now:
-    ``out/<name>`` if finished there, else the shipped folder if finished, else train into
-    ``out/<name>`` (always when ``train``)."""
-    local = Path(out) / exp["name"]
-    if not train:
-        for folder in (local, Path(shipped) if shipped else None):
-            if folder is not None and finished(folder, exp):
-                return folder, False
-    if exp.get("model") == "moglow":
-        from experiments.moglow_train import train_moglow
-
-        train_moglow(exp, out)
-    else:
-        train_experiment(exp, out)
-    return local, True

@@ -197,3 +197,28 @@ def test_validation_score_shrinks_a_gesture_faster_than_the_peak_limit():
     # by hand: a gesture twice as fast as the limit counts half
     assert gesture_scores([motion], target, peak_limit=peak / 2)["score"] == pytest.approx(free["score"] / 2)
     assert PEAK_SPEED_LIMIT == 1.25
+
+
+def test_a_new_yaml_is_trained_and_evaluated_by_main_with_no_code_change(tmp_path):
+    """Copy amp_base.yaml under another name (sized down); `pointing main` discovers, trains and evaluates it."""
+    root = Path(__file__).parent.parent / "experiments"
+    text = (root / "amp_base.yaml").read_text()
+    text = text.replace("name: amp_base", "name: amp_mine").replace(
+        "extends: recipes/amp.yaml", f"extends: {root / 'recipes' / 'amp.yaml'}")
+    text += ("num_envs: 8\niterations: 2\nvalidate_every: 1\nvalidation_targets: 4\nupdate_threads: 1\n"
+             "runner:\n  num_steps_per_env: 8\nactor:\n  hidden_dims: [32, 32]\ncritic:\n  hidden_dims: [32, 32]\n")
+    mine = tmp_path / "amp_mine.yaml"
+    mine.write_text(text)
+    out = tmp_path / "runs"
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "main", "--train", "--experiments", str(mine),
+                        "--out", str(out), "--grid-per-axis", "2", "--referential-targets", "2", "--observers", "2"],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert f"amp_mine: trained into {out / 'amp_mine'}" in r.stdout
+    metrics = json.loads((out / "eval" / "metrics.json").read_text())
+    assert list(metrics["systems"]) == ["gt_nn", "ik", "amp_mine"]
+    assert metrics["systems"]["amp_mine"]["kind"] == "physics"
+    facts = json.loads((out / "amp_mine" / "Pointing-All-v0" / "train.json").read_text())
+    about = metrics["systems"]["amp_mine"]["about"]["policies"]["Pointing-All-v0"]
+    assert about["kept_iteration"] == facts["kept_iteration"]  # evaluated what was kept
+    assert (out / "report.pdf").stat().st_size > 10_000

@@ -5,8 +5,9 @@ full-body qpos that produced them (for rendering). Systems are registered by nam
 :func:`load_system` builds one. Kinematic systems here: ``gt_nn`` (the paper's GT nearest-neighbour
 baseline: the training clip with the nearest target, played back) and ``ik`` (a rule-based pointer:
 an IK pose that aims the forearm exactly at the target, minimum-jerk raise / hold / retract).
-Physics-based systems (AMP policies) register themselves when their issue lands and roll out in the
-environment in batch.
+``moglow`` is registered for its sampling options. Every trained run is a system by its folder name
+(:func:`load_system`, :func:`system_from_run`): ``runs/<name>`` when finished there, else
+``experiments/policies/<name>`` (AMP policies roll out in the environment in batch).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 
 from motions.dataset import DEFAULT_DATASET, load_dataset
 from pointing_task.evaluation.motion import Motion, System
-from pointing_task.run_folder import SHIPPED_POLICIES
+from pointing_task.run_folder import SHIPPED_POLICIES, RunFolder
 
 
 class GTNearestNeighbour(System):
@@ -91,15 +92,40 @@ def register_system(name: str, factory: Callable[..., System]) -> None:
 
 
 def list_systems() -> list[str]:
-    """Names of the registered systems."""
-    return list(_SYSTEMS)
+    """Names of the registered systems, then of every other finished run (``runs/<name>`` here or
+    shipped in ``experiments/policies/``): a run is a system by its folder's name."""
+    names = list(_SYSTEMS)
+    for root in (Path("runs"), SHIPPED_POLICIES):
+        if root.is_dir():
+            names += [p.name for p in sorted(root.iterdir()) if p.name not in names and RunFolder(p).is_finished()]
+    return names
 
 
 def load_system(name: str, **options) -> System:
-    """Build a registered system: ``load_system("gt_nn", dataset=...)``."""
-    if name not in _SYSTEMS:
-        raise ValueError(f"unknown system {name!r}; registered: {', '.join(_SYSTEMS)}")
-    system = _SYSTEMS[name](**options)
+    """Build a system: a registered one (``load_system("gt_nn", dataset=...)``), or any trained run by
+    its name (``runs/<name>`` if finished there, else the shipped one) or by ``run=FOLDER``."""
+    if name in _SYSTEMS:
+        system = _SYSTEMS[name](**options)
+    else:
+        run = options.pop("run", None) or default_policy_run(name)
+        if not RunFolder(run).is_finished():
+            raise ValueError(f"unknown system {name!r}; registered: {', '.join(_SYSTEMS)}; no finished run "
+                             f"runs/{name} or {SHIPPED_POLICIES / name}")
+        system = system_from_run(name, run, **options)
+    system.name = name
+    return system
+
+
+def system_from_run(name: str, run: str | os.PathLike, **options) -> System:
+    """The evaluation system of a finished run folder, by its kind: AMP policies or a MoGlow model."""
+    if RunFolder(run).is_moglow:
+        from pointing_task.evaluation.moglow import MoGlowSystem
+
+        system = MoGlowSystem.load(run, **options)
+    else:
+        from pointing_task.evaluation.policy import PolicySystem
+
+        system = PolicySystem(run, **options)
     system.name = name
     return system
 
@@ -111,20 +137,8 @@ register_system("ik", IKPointer)
 def default_policy_run(name: str) -> Path:
     """Where system ``name`` loads from: ``runs/<name>`` if a finished run is there
     (``pointing_task.run_folder``; a run still training is not), else the shipped policies."""
-    from pointing_task.run_folder import RunFolder
-
     local = Path("runs") / name
     return local if RunFolder(local).is_finished() else SHIPPED_POLICIES / name
-
-
-def _policy_system(name: str, run: str | None = None) -> System:
-    from pointing_task.evaluation.policy import PolicySystem
-
-    return PolicySystem(run or default_policy_run(name))
-
-
-for _name in ("amp_base", "amp_no_runtime", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8"):
-    register_system(_name, lambda run=None, _name=_name: _policy_system(_name, run))
 
 
 def _moglow_system(run: str | None = None, temperature: float | None = None, seed: int = 0) -> System:
@@ -137,4 +151,4 @@ register_system("moglow", _moglow_system)
 
 
 __all__ = ("Motion", "System", "SHIPPED_POLICIES", "GTNearestNeighbour", "IKPointer", "load_system",
-                          "register_system", "list_systems")
+           "system_from_run", "register_system", "list_systems")

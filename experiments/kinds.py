@@ -1,0 +1,139 @@
+"""Experiment kinds: what an experiment YAML's ``model:`` selects, as one class each.
+
+A kind knows how to **load** (check) its keys, **train** a run, tell whether a run folder is
+**finished**, **ship** a run, and build the evaluation **system** of a run. Everything that used to
+ask ``exp.get("model") == "moglow"`` asks the kind instead, and the experiments themselves are
+discovered (:func:`discover_experiments`): a new YAML in ``experiments/`` is trained and evaluated
+by ``pointing main --experiments NAME`` with no list to edit.
+
+============  =====================================================================================
+``amp``       PPO + AMP policies, one per task (``experiments/amp_config.py``, ``experiments/train.py``)
+``moglow``    the MoGlow baseline, one model (``experiments/moglow_config.py``, ``experiments/moglow_train.py``)
+============  =====================================================================================
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from experiments.errors import ExperimentError
+from pointing_task.run_folder import SHIPPED_POLICIES, RunFolder
+
+EXPERIMENTS_DIR = Path(__file__).resolve().parent
+"""Where the shipped experiment YAMLs live (``recipes/`` below it holds shared bases, not experiments)."""
+PAPER_EXPERIMENTS = ("amp_no_runtime", "amp_base", "amp_pfnn_1", "amp_pfnn_3", "amp_pfnn_8", "moglow")
+"""What ``pointing main`` trains or loads and evaluates by default: the paper's systems."""
+
+
+class ExperimentKind:
+    """The interface (module docstring)."""
+
+    model = ""
+
+    def load(self, raw: dict, where: str) -> dict:
+        """The checked experiment dict of a raw YAML mapping (``model`` removed)."""
+        raise NotImplementedError
+
+    def train(self, exp: dict, out: str | os.PathLike, resume: str | os.PathLike | None = None) -> list[dict]:
+        """Train (or continue) the run ``out/<name>``; the train.json facts of what was trained."""
+        raise NotImplementedError
+
+    def finished(self, folder: str | os.PathLike, exp: dict) -> bool:
+        """Whether ``folder`` holds this experiment finished (``pointing_task.run_folder``)."""
+        raise NotImplementedError
+
+    def ship(self, run: str | os.PathLike, dest: str | os.PathLike) -> list[Path]:
+        from experiments.train import ship_run
+
+        return ship_run(run, dest)
+
+    def system(self, name: str, run: str | os.PathLike):
+        """The evaluation system of a finished run."""
+        from pointing_task.evaluation.systems import system_from_run
+
+        return system_from_run(name, run)
+
+
+class AMPExperiment(ExperimentKind):
+    model = "amp"
+
+    def load(self, raw: dict, where: str) -> dict:
+        from experiments.amp_config import load_amp_experiment
+
+        return load_amp_experiment(raw, where)
+
+    def train(self, exp, out, resume=None):
+        from experiments.train import train_experiment
+
+        return train_experiment(exp, out, resume=resume)
+
+    def finished(self, folder, exp):
+        from experiments.amp_config import task_ids
+
+        run = RunFolder(folder)
+        return not run.is_moglow and run.is_finished(task_ids(exp))
+
+
+class MoGlowExperiment(ExperimentKind):
+    model = "moglow"
+
+    def load(self, raw, where):
+        from experiments.moglow_config import load_moglow_experiment
+
+        return load_moglow_experiment({**raw, "model": self.model}, where)
+
+    def train(self, exp, out, resume=None):
+        from experiments.moglow_train import train_moglow
+
+        return [train_moglow(exp, out, resume=resume)]
+
+    def finished(self, folder, exp):
+        run = RunFolder(folder)
+        return run.is_moglow and run.is_finished()
+
+
+KINDS = {kind.model: kind for kind in (AMPExperiment(), MoGlowExperiment())}
+
+
+def experiment_kind(model: str | dict, where: str = "") -> ExperimentKind:
+    """The kind of a ``model:`` value, or of a loaded experiment dict."""
+    if isinstance(model, dict):
+        model = model.get("model", "amp")
+    if model not in KINDS:
+        raise ExperimentError(f"{where + ': ' if where else ''}model must be one of {sorted(KINDS)}, got {model!r}")
+    return KINDS[model]
+
+
+def discover_experiments(folder: str | os.PathLike = EXPERIMENTS_DIR) -> dict[str, Path]:
+    """{name: path} of every experiment YAML directly in ``folder`` (file stem = experiment name)."""
+    return {p.stem: p for p in sorted(Path(folder).glob("*.yaml"))}
+
+
+def experiment_path(name_or_path: str) -> Path:
+    """An experiment given by name (``experiments/<name>.yaml``) or by a path to a YAML file."""
+    if name_or_path.endswith((".yaml", ".yml")) or os.sep in name_or_path:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ExperimentError(f"{path}: no such experiment file")
+        return path
+    known = discover_experiments()
+    if name_or_path not in known:
+        raise ExperimentError(f"no experiment {name_or_path!r} in {EXPERIMENTS_DIR}; available: {', '.join(known)}")
+    return known[name_or_path]
+
+
+def train_or_load(exp: dict, out: str | os.PathLike, shipped: str | os.PathLike | None = None,
+                  train: bool = False) -> tuple[Path, bool]:
+    """The run folder of the experiment and whether it was trained now: ``out/<name>`` if finished
+    there, else the shipped folder (default ``experiments/policies/<name>``) if finished, else train
+    into ``out/<name>`` (always when ``train``)."""
+    kind = experiment_kind(exp)
+    local = Path(out) / exp["name"]
+    shipped = Path(shipped) if shipped is not None else SHIPPED_POLICIES / exp["name"]
+    if not train:
+        for folder in (local, shipped):
+            if kind.finished(folder, exp):
+                return folder, False
+    kind.train(exp, out)
+    return local, True
