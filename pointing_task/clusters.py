@@ -33,7 +33,6 @@ import numpy as np
 
 from motions.clip import atomic_write_bytes
 from motions.dataset import DEFAULT_DATASET, load_manifest
-from motions.synth_dataset import scott_bandwidth
 
 CLUSTERS_FILE = "clusters.json"
 REQUESTED_COUNTS = (1, 3, 8)
@@ -156,6 +155,8 @@ def compute_clusters(train_files: Sequence[str], train_targets: np.ndarray,
     targets = np.asarray(train_targets, dtype=np.float64)
     if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) < 4:
         raise ClusterError(f"need at least 4 training targets of shape (n, 3) (a 3-D KDE), got {targets.shape}")
+    from motions.synth_dataset import scott_bandwidth
+
     bw = scott_bandwidth(targets)
     base = max(bw.values())
     partitions = {}

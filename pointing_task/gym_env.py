@@ -1,6 +1,7 @@
 """Gymnasium view of a pointing task: one environment, the same physics, observations and r_G.
 
-``gymnasium.make("Pointing-Cluster3-v0")`` builds this. Observations are the ``policy`` group;
+``import pointing_task.gym_env`` registers every task with gymnasium; ``gymnasium.make("Pointing-Cluster3-v0")``
+then builds this (so does ``gymnasium.make("pointing_task.gym_env:Pointing-Cluster3-v0")`` without the import). Observations are the ``policy`` group;
 the reward is r_G (a style reward needs a discriminator, which lives in the learner). ``info`` carries
 the AMP features, the critic observation and the pointing angle, so other learners can use them.
 ``reset(options={"target": xyz, "clip": i})`` starts a given target (evaluation), else one is sampled.
@@ -86,3 +87,12 @@ class PointingGymEnv(gymnasium.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _register() -> None:
+    from pointing_task.registry import list_tasks
+
+    list_tasks()  # registers the tasks, and with gymnasium
+
+
+_register()

@@ -94,3 +94,12 @@ def test_importing_the_evaluation_does_not_import_experiments():
     code = "import sys, pointing_task.evaluation; print(sorted(m for m in sys.modules if m.startswith('experiments')))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_importing_the_package_does_no_work():
+    code = ("import sys, pointing_task, pointing_task.study.store; "
+            "print(sorted(m for m in ('mujoco', 'numba', 'scipy', 'mink', 'sklearn', 'gymnasium', 'torch') "
+            "if m in sys.modules)); print(pointing_task.registry.__name__ if 'pointing_task.registry' in sys.modules "
+            "else 'no registry')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.split("\n")[:2] == ["[]", "no registry"]  # no physics, no tasks read from disk

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 import pointing_task
+import pointing_task.gym_env  # noqa: F401  (registers the tasks with gymnasium)
 from motions.features import amp_frame_features
 from pointing_task import kernels
 from pointing_task.config import TargetError, WORKSPACE, PointingEnvCfg, validate_targets
