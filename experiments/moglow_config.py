@@ -38,17 +38,24 @@ def load_moglow_experiment(raw: dict, where: str) -> dict:
         except (TypeError, ValueError) as e:
             raise ExperimentError(f"{where}: {e}") from None
     for key in ("steps", "batch_size", "validate_every", "threads"):
-        if not isinstance(exp[key], int) or exp[key] < 1:
+        if not isinstance(exp[key], int) or isinstance(exp[key], bool) or exp[key] < 1:
             raise ExperimentError(f"{where}: {key} must be a positive integer, got {exp[key]!r}")
-    if not isinstance(exp["patience"], int) or exp["patience"] < 0:
+    if not isinstance(exp["patience"], int) or isinstance(exp["patience"], bool) or exp["patience"] < 0:
         raise ExperimentError(f"{where}: patience must be an integer ≥ 0, got {exp['patience']!r}")
-    if not isinstance(exp["warmup_steps"], int) or exp["warmup_steps"] < 1:
+    if not isinstance(exp["warmup_steps"], int) or isinstance(exp["warmup_steps"], bool) or exp["warmup_steps"] < 1:
         raise ExperimentError(f"{where}: warmup_steps must be a positive integer, got {exp['warmup_steps']!r}")
     for key in ("learning_rate", "min_learning_rate", "temperature"):
-        if not isinstance(exp[key], (int, float)) or not exp[key] > 0:
+        if not isinstance(exp[key], (int, float)) or isinstance(exp[key], bool) or not exp[key] > 0:
             raise ExperimentError(f"{where}: {key} must be a positive number, got {exp[key]!r}")
     if exp["select_by"] not in SELECT_BY:
         raise ExperimentError(f"{where}: select_by must be one of {SELECT_BY}, got {exp['select_by']!r}")
     if not isinstance(exp["name"], str) or not exp["name"]:
         raise ExperimentError(f"{where}: 'name' (a string) is required")
+    import re
+
+    from experiments.amp_config import NAME_PATTERN
+
+    if not re.match(NAME_PATTERN, exp["name"]):
+        raise ExperimentError(f"{where}: name: must be a plain folder name (letters, digits, '_', '.', '-'; no path), "
+                              f"got {exp['name']!r}")
     return exp

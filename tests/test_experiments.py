@@ -222,3 +222,35 @@ def test_a_new_yaml_is_trained_and_evaluated_by_main_with_no_code_change(tmp_pat
     about = metrics["systems"]["amp_mine"]["about"]["policies"]["Pointing-All-v0"]
     assert about["kept_iteration"] == facts["kept_iteration"]  # evaluated what was kept
     assert (out / "report.pdf").stat().st_size > 10_000
+
+
+TYPE_ERRORS = [  # (YAML after `name: x`, the one line must name) — issue 17's list, and what it names
+    ("algorithm:\n  learning_rate: fast\n", "algorithm.learning_rate: input should be a valid number, got 'fast'"),
+    ("runner:\n  num_steps_per_env: \"8\"\n", "runner.num_steps_per_env: input should be a valid integer, got '8'"),
+    ("actor:\n  hidden_dims: 32\n", "actor.hidden_dims: input should be a valid list, got 32"),
+    ("env: [1, 2]\n", "env must be a mapping, got [1, 2]"),
+    ("runner: 5\n", "runner must be a mapping, got 5"),
+    ("seed: zero\n", "seed: input should be a valid integer, got 'zero'"),
+    ("update_threads: two\n", "update_threads: input should be a valid integer, got 'two'"),
+    ("env:\n  phase_input: maybe\n", "env.phase_input: input should be a valid boolean, got 'maybe'"),
+    ("iterations: true\n", "iterations: input should be a valid integer, got True"),
+    ("algorithm:\n  amp_cfg:\n    learning_rate: 2e-5\n", "write 2.0e-5"),
+]
+
+
+@pytest.mark.parametrize("text,names", TYPE_ERRORS, ids=[t.split(":")[0] + str(i) for i, (t, _) in enumerate(TYPE_ERRORS)])
+def test_a_value_of_the_wrong_type_is_one_line_naming_its_dotted_path(tmp_path, text, names):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\n" + text)
+    with pytest.raises(ExperimentError) as e:
+        load_experiment(bad)
+    assert names in str(e.value) and str(e.value).startswith(str(bad)) and "\n" not in str(e.value)
+
+
+def test_a_run_name_that_is_a_path_is_refused_before_anything_is_written(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: ../../escape\n")
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "train", str(bad), "--out", str(tmp_path / "runs")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "name: must be a plain folder name" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "runs").exists() and not (tmp_path.parent / "escape").exists()
