@@ -32,21 +32,32 @@ def use_update_threads(runner, threads: int, record: dict | None = None, on_upda
 
     The update is compute-bound and gains from two cores; rollout inference on two threads collapses
     10–50× when the other core is busy. ``record``, if given, receives each update's loss dict;
-    ``on_update()`` is called after each update (once per iteration: the progress bar).
+    ``on_update()`` is called after each update (once per iteration: validation, the progress bar).
+    With ``rsl_amp.AMPPPO`` this uses its documented seam (``update_threads``, ``update_hooks``); a
+    stock rsl-rl algorithm (the benchmarks' PPO) gets its ``update`` wrapped the same way.
     """
+    def hook(losses: dict) -> None:
+        if record is not None:
+            record.update(losses)
+        if on_update is not None:
+            on_update()
+
+    from rsl_amp import AMPPPO
+
+    if isinstance(runner.alg, AMPPPO):
+        runner.alg.update_threads = threads
+        runner.alg.update_hooks.append(hook)
+        return
     update = runner.alg.update
 
     def update_with_threads():
         torch.set_num_threads(threads)
         try:
             losses = update()
-            if record is not None:
-                record.update(losses)
-            if on_update is not None:
-                on_update()
-            return losses
         finally:
             torch.set_num_threads(1)
+        hook(losses)
+        return losses
 
     runner.alg.update = update_with_threads
 

@@ -44,6 +44,11 @@ class AMPPPO(PPO):
         self.replay = ReplayBuffer(cfg.replay_size, dim, self.device)
         self.expert = None
         """Callable n → (pairs, phases) of expert transitions (the env's ``sample_expert_amp``)."""
+        self.update_threads: int | None = None
+        """Torch threads for :meth:`update` (then back to 1 for the rollout), or None: leave them."""
+        self.update_hooks: list = []
+        """Callables ``hook(losses)`` run after every update with its loss dict (validation, progress):
+        the documented seam for a trainer, instead of wrapping ``update``."""
         self._style_sum = torch.zeros((), device=self.device)
         self._task_sum = torch.zeros((), device=self.device)
         self._count = 0
@@ -90,6 +95,21 @@ class AMPPPO(PPO):
                                   self.amp_normalizer(expert_pairs), expert_phase)
 
     def update(self) -> dict[str, float]:
+        """PPO's update, then the discriminator's (:meth:`_update`), on ``update_threads`` threads; then
+        every ``update_hooks`` hook with the loss dict."""
+        if self.update_threads is None:
+            losses = self._update()
+        else:
+            torch.set_num_threads(self.update_threads)
+            try:
+                losses = self._update()
+            finally:
+                torch.set_num_threads(1)
+        for hook in self.update_hooks:
+            hook(losses)
+        return losses
+
+    def _update(self) -> dict[str, float]:
         losses = super().update()  # PPO's epochs (this also clears the storage)
         cfg = self.amp_cfg
         rollout = self._rollout_pairs.reshape(-1, self._rollout_pairs.shape[-1])

@@ -175,3 +175,27 @@ def test_input_noise_blurs_what_the_discriminator_trains_on():
     assert trained_loss(0.0) < 0.1 and trained_loss(2.0) > 0.5
     with pytest.raises(ValueError, match="input_noise"):
         AMPConfig.from_dict({"input_noise": -1.0})
+
+
+def test_update_hooks_see_every_update_on_the_update_threads(tmp_path):
+    torch.manual_seed(0)
+    runner = OnPolicyRunner(DummyAMPEnv(), copy.deepcopy(_cfg()), log_dir=None, device="cpu")
+    seen = []
+    runner.alg.update_threads = 2
+    runner.alg.update_hooks.append(lambda losses: seen.append((torch.get_num_threads(), dict(losses))))
+    torch.set_num_threads(1)
+    runner.learn(3)
+    assert len(seen) == 3  # one call per iteration, after the update, with its loss dict
+    assert all("amp_disc" in losses and "surrogate" in losses for _, losses in seen)
+    assert torch.get_num_threads() == 1  # the rollout is back on one thread
+
+
+def test_the_trainer_uses_the_seam_not_a_wrapper():
+    from experiments.train import use_update_threads
+
+    runner = OnPolicyRunner(DummyAMPEnv(), copy.deepcopy(_cfg()), log_dir=None, device="cpu")
+    record, ticks = {}, []
+    use_update_threads(runner, 1, record=record, on_update=lambda: ticks.append(1))
+    assert "update" not in vars(runner.alg)  # the method itself is untouched
+    runner.learn(2)
+    assert len(ticks) == 2 and "amp_acc_policy" in record
