@@ -396,6 +396,42 @@ class PointingVecEnv(VecEnv):
         """(num_envs, 3) current world targets."""
         return self._targets.copy()
 
+    # ------------------------------------------------ read-only state (evaluation, gymnasium)
+
+    @property
+    def episode_steps(self) -> np.ndarray:
+        """(num_envs,) the episode length of each env's current episode, control steps (clip + margin)."""
+        return self._limit.copy()
+
+    @property
+    def clip_ids(self) -> np.ndarray:
+        """(num_envs,) index into ``library`` of each env's reference clip."""
+        return self._clip.copy()
+
+    @property
+    def clip_hands(self) -> list[str]:
+        """(num_envs,) the pointing hand of each env's reference clip, ``"right"`` or ``"left"``."""
+        return ["right" if r else "left" for r in self._clip_right[self._clip]]
+
+    @property
+    def site_positions(self) -> np.ndarray:
+        """(num_envs, nsite, 3) world positions of the model's sites now (a view: copy to keep)."""
+        return self._site_xpos
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """(num_envs, nq) the simulation's joint configuration now (a view: copy to keep)."""
+        return self._qpos
+
+    @property
+    def pelvis_rest(self) -> np.ndarray:
+        """(3,) where the pelvis stands (the root of an upper-body model is welded there)."""
+        return self._pelvis_rest.copy()
+
+    def sim_data(self, i: int):
+        """The MuJoCo ``MjData`` of env ``i`` (rendering)."""
+        return self._batch.get_data(i)
+
     @property
     def unwrapped(self) -> "PointingVecEnv":
         return self

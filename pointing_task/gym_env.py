@@ -51,7 +51,7 @@ class PointingGymEnv(gymnasium.Env):
     def _obs_info(self, extra: dict | None = None) -> tuple[np.ndarray, dict]:
         obs = self.vec.get_observations()
         info = {"critic": obs["critic"][0].numpy(), "amp_features": obs["amp"][0].numpy(),
-                "clip": int(self.vec._clip[0]), "target": self.vec.targets[0], **(extra or {})}
+                "clip": int(self.vec.clip_ids[0]), "target": self.vec.targets[0], **(extra or {})}
         return obs["policy"][0].numpy(), info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -80,7 +80,7 @@ class PointingGymEnv(gymnasium.Env):
 
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.vec.model, 240, 320)
-        self._renderer.update_scene(self.vec._batch.get_data(0), camera="front")
+        self._renderer.update_scene(self.vec.sim_data(0), camera="front")
         return self._renderer.render()
 
     def close(self):

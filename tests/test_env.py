@@ -470,3 +470,16 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
             compared += 1
         start_r = np.where(keep, start_r, pointing_reward_of_clip_hand(env))
     assert compared > 500
+
+
+def test_read_only_accessors_match_the_simulation():
+    env = make_vec_env("Pointing-Cluster2-v0", 3, seed=0, nthread=1)
+    env.reset()
+    assert env.episode_steps.shape == (3,) and (env.episode_steps > 0).all()
+    assert env.clip_hands == [env.library.hands[c] for c in env.clip_ids]
+    d = env.sim_data(1)
+    np.testing.assert_allclose(env.site_positions[1], d.site_xpos, atol=1e-12)
+    np.testing.assert_allclose(env.qpos[1], d.qpos, atol=1e-12)
+    steps = env.episode_steps
+    steps[:] = 0  # copies: the env's own state is untouched
+    assert (env.episode_steps > 0).all()

@@ -29,7 +29,7 @@ def _full_body_qpos(env, qpos: np.ndarray) -> np.ndarray:
         return qpos
     names = full_body_qpos_names()
     out = np.zeros((len(qpos), len(names)))
-    out[:, 2], out[:, 3] = env._pelvis_rest[2], 1.0
+    out[:, 2], out[:, 3] = env.pelvis_rest[2], 1.0
     cols = [names.index(n) for n in hinge_names(env.model)]
     out[:, cols] = qpos
     return out
@@ -38,20 +38,20 @@ def _full_body_qpos(env, qpos: np.ndarray) -> np.ndarray:
 def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None) -> list[Motion]:
     """Roll the policy out for every target in parallel (``env.num_envs == len(targets)``)."""
     obs = env.reset_to(targets)
-    limit = env._limit.copy()
+    limit = env.episode_steps
     steps = int(limit.max())
     names = keypoint_names(env.cfg.embodiment)
     site_ids = [env.model.site(n).id for n in names]
     keypoints = np.empty((steps + 1, env.num_envs, len(names), 3))
     qpos = np.empty((steps + 1, env.num_envs, env.model.nq))
-    keypoints[0], qpos[0] = env._site_xpos[:, site_ids], env._qpos
+    keypoints[0], qpos[0] = env.site_positions[:, site_ids], env.qpos
     for t in range(steps):
         with torch.inference_mode():
             actions = policy(obs)
         env.advance(actions)
-        keypoints[t + 1], qpos[t + 1] = env._site_xpos[:, site_ids], env._qpos
+        keypoints[t + 1], qpos[t + 1] = env.site_positions[:, site_ids], env.qpos
         obs = env.get_observations()
-    hands = ["right" if r else "left" for r in env._clip_right[env._clip]]
+    hands = env.clip_hands
     return [Motion(keypoints[:limit[i] + 1, i].copy(), tuple(names), env.cfg.control_hz, hand or hands[i],
                    _full_body_qpos(env, qpos[:limit[i] + 1, i])) for i in range(env.num_envs)]
 
