@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+import typing
 from pathlib import Path
 from typing import NamedTuple
 
@@ -74,6 +75,19 @@ class Transition(NamedTuple):
     """(N,) bool: full_body pelvis below the fall height."""
     goal_active: np.ndarray
     """(N,) bool: r_G was paid at this step."""
+
+
+class StepStats(typing.NamedTuple):
+    """What ``kernels.evaluate_step`` returns about one control step of all envs."""
+
+    mean_goal_reward: float
+    """Mean r_G over the envs (before the action-rate penalty)."""
+    blowups: float
+    """Envs whose simulation blew up this step."""
+    falls: float
+    """Envs whose pelvis dropped below the fall height (full body)."""
+    mean_angle_deg: float
+    """Mean pointing angle over the envs whose r_G is gated on (NaN if none)."""
 
 
 class PointingVecEnv(VecEnv):
@@ -326,25 +340,25 @@ class PointingVecEnv(VecEnv):
                               self._action_before, self._action_rate)
         self._batch.step(nstep=cfg.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         # r_G is a function of s_t+1, so it is gated at the new time (the kernel advances the clocks)
-        self._stats = kernels.evaluate_step(
+        self._stats = StepStats(*kernels.evaluate_step(
             self._site_xpos, self._qpos, self._qvel, self._batch.warning, _BAD_WARNINGS, self._targets, self._clip, self._clip_right,
             self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
             self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.rest_after_point,
             cfg.rest_before_raise, self._hold_best,
             self._start_r_pt, math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
-            o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"])
+            o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
         blown = o["blown"]
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference
             o["goal"] -= np.where(blown, 0.0, cfg.action_rate_weight * self._action_rate)
-        if self._stats[1]:  # keep NaNs and garbage out of the observations; the caller resets the env
+        if self._stats.blowups:  # keep NaNs and garbage out of the observations; the caller resets the env
             ids = np.flatnonzero(blown)
             self._qpos[ids] = self.model.qpos0
             self._qvel[ids] = 0.0
             self._batch.forward(ids=ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
         self._amp = np.empty_like(self._amp)  # the previous array stays φ(s_t) for the caller
         self._amp_features(self._all_rows, self._amp)
-        self._counts["blowups"] += int(self._stats[1])
-        self._counts["falls"] += int(self._stats[2])
+        self._counts["blowups"] += int(self._stats.blowups)
+        self._counts["falls"] += int(self._stats.falls)
         return Transition(o["goal"], o["angle_deg"], o["terminated"], o["truncated"], blown, o["fallen"], o["active"])
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
@@ -360,17 +374,17 @@ class PointingVecEnv(VecEnv):
         phase_prev = self._phase_buf.copy()
         tr = self.advance(actions)
         amp_next = self._amp.copy()  # φ(s_t+1) before any reset
-        if self._stats[1]:  # a blown-up s_t+1 is meaningless: pair s_t with itself
+        if self._stats.blowups:  # a blown-up s_t+1 is meaningless: pair s_t with itself
             amp_next[tr.blown_up] = amp_prev[tr.blown_up]
         amp_pair = torch.from_numpy(np.concatenate([amp_prev, amp_next], axis=1))
         dones = tr.terminated | tr.truncated
         self._reset_envs(np.flatnonzero(dones))
         self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
         stats = self._stats
-        log = {"/env/goal_reward": float(stats[0]), "/env/blowups": float(stats[1]), "/env/falls": float(stats[2]),
-               "/env/action_rate": float(self._action_rate.mean())}
-        if not math.isnan(stats[3]):
-            log["/env/pointing_angle_deg"] = float(stats[3])
+        log = {"/env/goal_reward": float(stats.mean_goal_reward), "/env/blowups": float(stats.blowups),
+               "/env/falls": float(stats.falls), "/env/action_rate": float(self._action_rate.mean())}
+        if not math.isnan(stats.mean_angle_deg):
+            log["/env/pointing_angle_deg"] = float(stats.mean_angle_deg)
         extras = {
             "time_outs": torch.from_numpy(tr.truncated).to(self.device),
             "amp_obs": amp_pair.to(self.device),
