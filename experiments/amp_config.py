@@ -19,10 +19,10 @@ DEFAULTS = {
     "seed": 0,
     "env": {},
     "runner": {"num_steps_per_env": 16, "save_interval": 50},
-    "algorithm": {"class_name": "rsl_amp:AMPPPO", "num_learning_epochs": 4, "num_mini_batches": 4,
-                  "clip_param": 0.2, "gamma": 0.99, "lam": 0.95, "value_loss_coef": 1.0, "entropy_coef": 0.0,
-                  "learning_rate": 3e-4, "max_grad_norm": 1.0, "schedule": "adaptive", "desired_kl": 0.01,
-                  "amp_cfg": {}},
+    # only where we differ from rsl-rl's PPO defaults (5 epochs, entropy 0.01, lr 1e-3); the others
+    # (4 mini-batches, clip 0.2, γ 0.99, λ 0.95, adaptive schedule, desired KL 0.01, …) are rsl-rl's own
+    "algorithm": {"class_name": "rsl_amp:AMPPPO", "num_learning_epochs": 4, "entropy_coef": 0.0,
+                  "learning_rate": 3e-4, "amp_cfg": {}},
     "actor": {"class_name": "MLPModel", "hidden_dims": [256, 128], "activation": "elu", "obs_normalization": True,
               "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.3}},
     "critic": {"class_name": "MLPModel", "hidden_dims": [256, 128], "activation": "elu", "obs_normalization": True},

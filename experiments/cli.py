@@ -270,9 +270,12 @@ def cmd_train(args: argparse.Namespace) -> None:
 
 def _add_evaluation_size_args(p: argparse.ArgumentParser) -> None:
     """The evaluation's size options, shared by ``eval`` and ``main``."""
-    p.add_argument("--grid-per-axis", type=int, default=10, help="grid points per axis (10 → 1000 points)")
-    p.add_argument("--referential-targets", type=int, default=100)
-    p.add_argument("--observers", type=int, default=20, help="simulated observers per condition")
+    from pointing_task.evaluation.defaults import GRID_PER_AXIS, OBSERVERS, REFERENTIAL_TARGETS
+
+    p.add_argument("--grid-per-axis", type=int, default=GRID_PER_AXIS,
+                   help=f"grid points per axis ({GRID_PER_AXIS} → {GRID_PER_AXIS ** 3} points)")
+    p.add_argument("--referential-targets", type=int, default=REFERENTIAL_TARGETS)
+    p.add_argument("--observers", type=int, default=OBSERVERS, help="simulated observers per condition")
 
 
 def build_parser() -> argparse.ArgumentParser:

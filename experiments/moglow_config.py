@@ -9,7 +9,7 @@ import dataclasses
 from experiments.errors import ExperimentError
 
 MOGLOW_DEFAULTS = {
-    "name": "moglow", "model": "moglow", "steps": 4000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
+    "name": "moglow", "model": "moglow", "steps": 2000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
     "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "patience": 0, "threads": 2,
     "temperature": 1.0, "select_by": "val_r_pt",
     "moglow": {}, "windows": {}, "dataset": None,

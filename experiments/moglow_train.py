@@ -4,7 +4,7 @@ Experiment keys (an unknown key at any level is an error naming it)::
 
     name: moglow
     model: moglow                 # selects this trainer
-    steps: 4000                   # Adam steps
+    steps: 2000                   # Adam steps
     batch_size: 32
     seed: 0
     learning_rate: 1.0e-3         # Noam: linear warm-up, then ∝ step^-0.5, floored at min_learning_rate

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 
 def observation_layout(num_bodies: int, num_joints: int, hand_input: bool, phase_input: bool,
-                       aim_input: bool = False) -> list[tuple[str, int]]:
+                       aim_input: bool) -> list[tuple[str, int]]:
     """(term, size) of the policy group, in order (see the module docstring)."""
     layout = [("root_height", 1), ("root_up", 3), ("root_lin_vel", 3), ("root_ang_vel", 3),
               ("joint_pos", num_joints), ("joint_vel", num_joints)]

@@ -32,6 +32,7 @@ from motions.clip import replace_folder
 from motions.dataset import DEFAULT_DATASET, load_dataset
 from pointing_task.evaluation import paper
 from pointing_task.evaluation.accuracy import cylinder_ranges, retracted, spherical_grid
+from pointing_task.evaluation.defaults import GRID_PER_AXIS, OBSERVERS, REFERENTIAL_TARGETS
 from pointing_task.evaluation.density import density_correlation, kde_density
 from pointing_task.evaluation.naturalness import QUALITY_MEASURES, gesture_quality, motion_quality, naturalness
 from pointing_task.evaluation.referential import CONDITIONS, RAYS, play, sample_trials
@@ -80,7 +81,8 @@ def check_out_folder(out: Path) -> None:
 
 
 def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.PathLike = DEFAULT_DATASET,
-             grid_per_axis: int = 10, referential_targets: int = 100, observers: int = 20, seed: int = 0,
+             grid_per_axis: int = GRID_PER_AXIS, referential_targets: int = REFERENTIAL_TARGETS,
+             observers: int = OBSERVERS, seed: int = 0,
              system_options: dict | None = None, progress: Callable[[str], None] | None = None) -> dict:
     """Evaluate systems and write the output folder; return the metrics dict."""
     out = Path(out)
