@@ -85,12 +85,30 @@ def test_bad_keys_fail_naming_the_key(tmp_path):
     assert r.returncode == 2 and "embodyment" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory):
+    """The smoke experiment trained once (3 iterations, validated at each), a copy of that run, and
+    the original resumed for 3 more: {"root", "first", "resumed", "cmd"} (first: the 3-iteration copy)."""
+    import shutil
+
+    root = tmp_path_factory.mktemp("smoke")
     smoke = EXPERIMENTS[[p.stem for p in EXPERIMENTS].index("smoke")]
-    cmd = [sys.executable, "-m", "experiments.cli", "train", str(smoke), "--out", str(tmp_path)]
+    cmd = [sys.executable, "-m", "experiments.cli", "train", str(smoke), "--out", str(root)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
-    run = tmp_path / "smoke" / "Pointing-All-v0"
+    run = root / "smoke" / "Pointing-All-v0"
+    first = root / "first" / "smoke"
+    shutil.copytree(root / "smoke", first)
+    r = subprocess.run(cmd + ["--resume", str(run)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return {"root": root, "first": first, "resumed": root / "smoke", "cmd": cmd}
+
+
+TARGETS = np.array([[2.0, -0.5, 1.4], [1.8, 0.9, 0.8], [2.4, 0.0, 2.2]])
+
+
+def test_smoke_training_validates_every_iteration_and_keeps_the_best(smoke_runs):
+    run = smoke_runs["first"] / "Pointing-All-v0"
     facts = json.loads((run / "train.json").read_text())
     assert facts["iterations"] == 3 and (run / "policy.onnx").is_file() and (run / "config.yaml").is_file()
     # validated at every iteration; the kept one has the best score and records the discriminator's health
@@ -101,6 +119,10 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
         assert key in facts["kept"] and np.isfinite(facts["kept"][key]), key
     assert 0.0 <= facts["kept"]["amp_acc_policy"] <= 1.0
     assert torch.load(run / "policy.pt", weights_only=False)["iter"] == best["iteration"]
+
+
+def test_smoke_training_writes_full_checkpoints_and_one_events_file(smoke_runs):
+    run = smoke_runs["first"] / "Pointing-All-v0"
     assert len(list(run.glob("events.out.tfevents.*"))) == 1  # one learn() call, one events file
     ckpt = torch.load(run / "model_2.pt", weights_only=False)
     assert "discriminator_state_dict" in ckpt and ckpt["iter"] == 2
@@ -114,52 +136,69 @@ def test_smoke_training_writes_reloadable_checkpoints_and_resumes(tmp_path):
         tag = tag if tag in events.Tags()["scalars"] else tag.replace("value_function", "value")
         values = [e.value for e in events.Scalars(tag)]
         assert values and all(v == v and abs(v) < 1e6 for v in values), tag
-    r = subprocess.run(cmd + ["--resume", str(run)], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert json.loads((run / "train.json").read_text())["iterations"] == 6  # continued after iteration 2
-    assert (run / "model_5.pt").is_file()
 
-    # the trained policy is a system of the evaluation module: batched physics rollouts
+
+def test_smoke_training_resumes_after_the_last_iteration(smoke_runs):
+    run = smoke_runs["resumed"] / "Pointing-All-v0"
+    facts = json.loads((run / "train.json").read_text())
+    assert facts["iterations"] == 6 and (run / "model_5.pt").is_file()  # continued after iteration 2
+    assert [v["iteration"] for v in facts["validations"]] == [3, 4, 5]
+    assert torch.load(run / "policy.pt", weights_only=False)["iter"] == facts["kept_iteration"]
+
+
+def test_a_smoke_run_is_an_evaluation_system(smoke_runs, tmp_path):
     from pointing_task.evaluation import load_system
 
-    system = load_system("amp_base", run=str(tmp_path / "smoke"))
-    targets = np.array([[2.0, -0.5, 1.4], [1.8, 0.9, 0.8], [2.4, 0.0, 2.2]])
-    motions = system.generate(targets)
+    motions = load_system("amp_base", run=str(smoke_runs["first"])).generate(TARGETS)
     assert len(motions) == 3 and all(m.fps == 30.0 and m.qpos.shape[1] == 37 for m in motions)
     assert all(np.isfinite(m.keypoints).all() and m.keypoints.shape[0] > 60 for m in motions)
     out = tmp_path / "eval"
     r = subprocess.run([sys.executable, "-m", "experiments.cli", "eval", "--systems", "amp_base", "gt_nn",
-                        "--policy-run", f"amp_base={tmp_path / 'smoke'}", "--out", str(out), "--grid-per-axis", "3",
+                        "--policy-run", f"amp_base={smoke_runs['first']}", "--out", str(out), "--grid-per-axis", "3",
                         "--referential-targets", "3", "--observers", "2"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert json.loads((out / "metrics.json").read_text())["systems"]["amp_base"]["kind"] == "physics"
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["systems"]["amp_base"]["kind"] == "physics"
+    kept = json.loads((smoke_runs["first"] / "Pointing-All-v0" / "train.json").read_text())["kept_iteration"]
+    assert metrics["systems"]["amp_base"]["about"]["policies"]["Pointing-All-v0"]["kept_iteration"] == kept
 
-    # shipping keeps what evaluation needs (policy.pt: actor only), and gives the same gestures
+
+def test_shipping_keeps_what_evaluation_needs_and_the_same_gestures(smoke_runs, tmp_path):
+    import pandas as pd
+
+    from pointing_task.evaluation import load_system
+
+    run = smoke_runs["resumed"]
     shipped = tmp_path / "shipped" / "amp_base"
-    r = subprocess.run([sys.executable, "-m", "experiments.cli", "ship", str(tmp_path / "smoke"), "--out", str(shipped)],
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "ship", str(run), "--out", str(shipped)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     files = sorted(p.name for p in (shipped / "Pointing-All-v0").iterdir())
     assert "curves.csv" in files and not any(f.startswith("events.out") for f in files)  # compact curves
-    import pandas as pd
-
     curves = pd.read_csv(shipped / "Pointing-All-v0" / "curves.csv", index_col="step")
     assert list(curves.index) == [0, 5] and "Loss/amp_disc" in curves  # every 5th iteration and the last
     assert {"config.yaml", "train.json", "policy.pt"} <= set(files) and not any(f.startswith("model_") for f in files)
     slim = torch.load(shipped / "Pointing-All-v0" / "policy.pt", weights_only=False)
-    kept = json.loads((run / "train.json").read_text())["kept_iteration"]  # the resumed run's best validation
+    kept = json.loads((run / "Pointing-All-v0" / "train.json").read_text())["kept_iteration"]
     assert set(slim) == {"actor_state_dict", "iter", "infos"} and slim["iter"] == kept and 3 <= kept <= 5
-    again = load_system("amp_base", run=str(shipped)).generate(targets)
-    for m, n in zip(motions, again):
+    for m, n in zip(load_system("amp_base", run=str(run)).generate(TARGETS),
+                    load_system("amp_base", run=str(shipped)).generate(TARGETS)):
         np.testing.assert_allclose(m.keypoints, n.keypoints, atol=1e-6)
+
+
+def test_point_writes_the_gesture_of_a_trained_run(smoke_runs, tmp_path):
+    from pointing_task.evaluation import load_system
+
+    run = smoke_runs["first"]
+    motion = load_system("amp_base", run=str(run)).generate(TARGETS[:1])[0]
     gesture = tmp_path / "g.npz"
     r = subprocess.run([sys.executable, "-m", "experiments.cli", "point", "2.0", "-0.5", "1.4", "--system", "amp_base",
-                        "--policy-run", str(shipped), "--out", str(gesture)], capture_output=True, text=True, timeout=600)
+                        "--policy-run", str(run), "--out", str(gesture)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     with np.load(gesture) as g:
-        np.testing.assert_allclose(g["keypoints"], motions[0].keypoints, atol=1e-5)
-        assert g["qpos"].shape == (len(g["keypoints"]), 37) and str(g["hand"]) == motions[0].hand
-        assert float(g["r_pt"]) == pytest.approx(motions[0].accuracy(targets[0]).r_pt, abs=1e-6)
+        np.testing.assert_allclose(g["keypoints"], motion.keypoints, atol=1e-5)
+        assert g["qpos"].shape == (len(g["keypoints"]), 37) and str(g["hand"]) == motion.hand
+        assert float(g["r_pt"]) == pytest.approx(motion.accuracy(TARGETS[0]).r_pt, abs=1e-6)
     r = subprocess.run([sys.executable, "-m", "experiments.cli", "point", "2.0", "-0.5", "1.4", "--system", "ik",
                         "--out", str(tmp_path / "g.txt")], capture_output=True, text=True, timeout=600)
     assert r.returncode == 2 and "must end in .npz" in r.stderr
