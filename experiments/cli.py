@@ -26,6 +26,8 @@ from experiments.errors import CommandError, ExperimentError, progress_printer a
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: offscreen rendering on headless machines
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+"""128 + SIGINT, as a shell reports a Ctrl-C."""
 
 
 
@@ -406,6 +408,9 @@ def main(argv: list[str] | None = None) -> int:
             StudyAnalysisError, StimuliError, FileExistsError, FileNotFoundError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:  # Ctrl-C: one line; outputs are written to temporary names, so nothing is half-done
+        print("pointing: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
 
 

@@ -78,3 +78,18 @@ def test_every_command_prints_its_help(capsys):
             build_parser().parse_args(argv + ["--help"])
         assert exit_.value.code == 0, argv
         assert "usage: pointing " + " ".join(argv) in capsys.readouterr().out
+
+
+def test_ctrl_c_prints_one_line_and_exits_130(tmp_path):
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "data", "synth", "--out", str(tmp_path / "ds")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6)  # past the imports, inside the generator
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    lines = [line for line in err.strip().splitlines() if not line.startswith("generating clips")]
+    assert lines == ["pointing: interrupted"]
+    assert not (tmp_path / "ds").exists()  # nothing half-written under the name asked for
