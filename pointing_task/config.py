@@ -43,6 +43,12 @@ def validate_targets(targets: np.ndarray) -> np.ndarray:
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise TargetError(f"target {i} is not finite: {t[i].tolist()}")
+    far = np.abs(t).max(axis=1) > 1e3  # metres: no workspace is this big; keep the numbers below readable
+    if far.any():
+        i = int(np.flatnonzero(far)[0])
+        raise TargetError(f"target {i} {[float(f'{v:.4g}') for v in t[i]]} is outside the workspace: a coordinate "
+                          f"beyond 1 km (radius must be in {list(WORKSPACE['radius_m'])} m); see "
+                          "pointing_task.config.WORKSPACE")
     checks = (
         ("radius_m", np.hypot(t[:, 0], t[:, 1])),
         ("height_m", t[:, 2]),

@@ -247,6 +247,12 @@ def test_targets_are_validated():
     for bad in ([np.nan, 0, 1], [hi + 1, 0, 1.0], [2.0, 0, -0.5], [-2.0, 0.1, 1.0]):
         with pytest.raises(TargetError):
             validate_targets(np.array([bad], dtype=float))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way to the error
+        with pytest.raises(TargetError, match=r"\[1e\+308, 0.6, 1.7\] is outside the workspace: a coordinate beyond 1 km"):
+            validate_targets(np.array([[1e308, 0.6, 1.7]]))
     env = make_vec_env("Pointing-All-v0", 2, nthread=1)
     with pytest.raises(TargetError, match="not finite"):
         env.reset_to(np.array([[2.0, 0.0, 1.0], [np.nan, 0.0, 1.0]]))
