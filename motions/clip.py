@@ -15,6 +15,7 @@ import re
 import shutil
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -223,10 +224,16 @@ def load_clip(path: str | os.PathLike) -> Clip:
     path = Path(path)
     if not path.is_file():
         raise ClipFormatError(f"{path}: no such clip file")
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if not head:
+        raise ClipFormatError(f"{path}: empty file (0 bytes), not a clip")
+    if head != b"PK\x03\x04":
+        raise ClipFormatError(f"{path}: not an .npz clip (not a zip archive of .npy arrays)")
     try:
         with np.load(path, allow_pickle=False) as f:
             a = {k: f[k] for k in f.files}
-    except (ValueError, OSError, zipfile.BadZipFile) as e:
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:
         raise ClipFormatError(f"{path}: not a readable .npz clip ({e})") from None
     validate_arrays(a, str(path))
     return Clip(

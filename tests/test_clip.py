@@ -1,4 +1,5 @@
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -77,5 +78,33 @@ def test_load_errors(tmp_path):
     with pytest.raises(ClipFormatError, match="no such clip"):
         load_clip(tmp_path / "none.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(ClipFormatError, match="not a readable"):
+    with pytest.raises(ClipFormatError, match="not an .npz clip"):
         load_clip(tmp_path / "junk.npz")
+
+
+@pytest.mark.parametrize("content,message", [
+    (b"", "empty file (0 bytes)"),
+    (bytes(range(256)) * 8, "not an .npz clip (not a zip archive"),
+    (b"text, not a clip\n" * 20, "not an .npz clip (not a zip archive"),
+])
+def test_a_file_that_is_not_a_clip_gets_one_clear_error(tmp_path, content, message):
+    from motions.clip import ClipFormatError, load_clip
+
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(content)
+    with pytest.raises(ClipFormatError, match=re.escape(message)):
+        load_clip(bad)
+
+
+def test_a_clip_with_corrupt_compressed_bytes_gets_one_clear_error(tmp_path):
+    from motions.clip import ClipFormatError, load_clip
+    from motions.dataset import DEFAULT_DATASET
+
+    src = sorted(DEFAULT_DATASET.glob("*.npz"))[0]
+    data = bytearray(src.read_bytes())
+    for i in range(len(data) // 2, len(data) // 2 + 200):
+        data[i] ^= 0xFF
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(ClipFormatError, match="not a readable .npz clip"):
+        load_clip(bad)
