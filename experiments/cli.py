@@ -202,6 +202,8 @@ def cmd_point(args: argparse.Namespace) -> None:
     for path, suffixes in ((args.out, (".npz",)), (args.video, (".mp4", ".gif"))):
         if path and Path(path).suffix.lower() not in suffixes:
             raise CommandError(f"{path}: must end in {' or '.join(suffixes)}")
+        if path and Path(path).is_dir():
+            raise CommandError(f"{path}: is a folder; give a file name")
     target = validate_targets(np.array([[args.x, args.y, args.z]], dtype=np.float64))[0]
     motion = load_system(args.system, **({"run": args.policy_run} if args.policy_run else {})).generate(target[None])[0]
     acc = motion.accuracy(target)

@@ -93,3 +93,16 @@ def test_ctrl_c_prints_one_line_and_exits_130(tmp_path):
     lines = [line for line in err.strip().splitlines() if not line.startswith("generating clips")]
     assert lines == ["pointing: interrupted"]
     assert not (tmp_path / "ds").exists()  # nothing half-written under the name asked for
+
+
+def test_report_on_invalid_metrics_and_point_into_a_folder_are_one_line(tmp_path):
+    (tmp_path / "eval").mkdir()
+    (tmp_path / "eval" / "metrics.json").write_text("{not json")
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "report", str(tmp_path / "eval"), "--out",
+                        str(tmp_path / "r.pdf")], capture_output=True, text=True)
+    assert r.returncode == 2 and "metrics.json: not valid JSON" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "r.pdf").exists()
+    (tmp_path / "g.npz").mkdir()
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "point", "2", "-0.5", "1.4", "--system", "ik", "--out",
+                        str(tmp_path / "g.npz")], capture_output=True, text=True)
+    assert r.returncode == 2 and "is a folder" in r.stderr and len(r.stderr.strip().splitlines()) == 1

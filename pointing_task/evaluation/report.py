@@ -49,10 +49,22 @@ def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note:
     plt.close(fig)
 
 
+def _read_json(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ReportError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(data, dict):
+        raise ReportError(f"{path}: expected a JSON object")
+    return data
+
+
 def _load(folder: Path) -> tuple[dict, dict]:
     if not (folder / METRICS).is_file():
         raise ReportError(f"{folder} is not an evaluation folder (no {METRICS}); run `pointing eval` first")
-    metrics = json.loads((folder / METRICS).read_text())
+    metrics = _read_json(folder / METRICS)
+    if not isinstance(metrics.get("systems"), dict):
+        raise ReportError(f"{folder / METRICS}: no 'systems' table; not a metrics.json of `pointing eval`")
     grids = {}
     for name in metrics["systems"]:
         path = folder / f"grid_{name}.csv"
@@ -117,7 +129,7 @@ def _study_pages(pdf, folder: Path) -> None:
     path = folder / "summary.json"
     if not path.is_file():
         raise ReportError(f"{folder} is not a study analysis folder (no summary.json); run `pointing study analyze`")
-    summary = json.loads(path.read_text())
+    summary = _read_json(path)
     rows = [[name, str(s["participants"]), f"{s['accuracy_mean']:.2f} ± {s['accuracy_sd']:.2f}",
              f"{s['naturalness_mean']:.2f} ± {s['naturalness_sd']:.2f}"] for name, s in summary["systems"].items()]
     _table_page(pdf, f"Perceptual study: {summary['participants']} participants, {summary['answers']} answers",
