@@ -18,6 +18,7 @@ and CMU naming (``motions/bvh_maps``); the importer picks the one that fits or t
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import re
 from pathlib import Path
@@ -45,6 +46,10 @@ PARENT = {
 """Parent keypoint of each keypoint in the retargeting tree (pelvis is the root)."""
 ROLE_COST = {"pelvis": 1.0, "spine": 0.3, "chest": 0.5, "neck": 0.3, "head": 0.3}
 """IK position cost per keypoint; arm and leg keypoints default to 1.0."""
+
+
+MAX_BVH_VALUE = 1e6
+"""Largest |value| a MOTION channel may hold (positions in file units, rotations in degrees)."""
 
 
 class BVHError(ValueError):
@@ -129,10 +134,13 @@ def parse_bvh(text: str, where: str = "BVH") -> BVH:
     parse_joint(-1)
     expect("MOTION")
     expect("Frames:")
-    num_frames = int(take())
-    expect("Frame")
-    expect("Time:")
-    frame_time = float(take())
+    try:
+        num_frames = int(take())
+        expect("Frame")
+        expect("Time:")
+        frame_time = float(take())
+    except ValueError:
+        raise BVHError(f"{where}: MOTION needs 'Frames: N' and 'Frame Time: SECONDS'") from None
     width = sum(len(j.channels) for j in joints)
     values = tokens[pos:]
     if len(values) != num_frames * width:
@@ -145,7 +153,25 @@ def parse_bvh(text: str, where: str = "BVH") -> BVH:
                ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")]
         if bad:
             raise BVHError(f"{where}: joint {j.name!r} has unknown channel(s) {bad}")
-    return BVH(joints, frame_time, np.array(values, dtype=np.float64).reshape(num_frames, width))
+    try:
+        motion = np.array([float(v) for v in values], dtype=np.float64).reshape(num_frames, width)
+    except ValueError:
+        bad = next(v for v in values if not _is_number(v))
+        raise BVHError(f"{where}: MOTION value {bad!r} is not a number") from None
+    finite = np.isfinite(motion)
+    if not finite.all() or np.abs(motion).max() > MAX_BVH_VALUE:
+        frame, channel = np.argwhere(~finite | (np.abs(np.where(finite, motion, 0.0)) > MAX_BVH_VALUE))[0]
+        raise BVHError(f"{where}: MOTION frame {frame}, channel {channel}: {motion[frame, channel]!r} is not a finite "
+                       f"value within ±{MAX_BVH_VALUE:g} (file units or degrees)")
+    return BVH(joints, frame_time, motion)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
 
 
 def _axis_rotations(axis: str, angles_deg: np.ndarray) -> np.ndarray:
@@ -271,6 +297,11 @@ def retarget_bvh(
         raise BVHError(f"{path}: no such file")
     if up not in ("y", "z"):
         raise BVHError(f"up must be 'y' or 'z', got {up!r}")
+    if scale is not None and not (math.isfinite(scale) and 0.0 < scale <= 10.0):
+        raise BVHError(f"--scale (file units → metres) must be in (0, 10], got {scale!r}")
+    target = np.asarray(target, dtype=np.float64)
+    if target.shape != (3,) or not np.isfinite(target).all():
+        raise BVHError(f"the target must be 3 finite numbers, got {target.tolist()}")
     bvh = parse_bvh(path.read_text(errors="replace"), str(path))
     joint_map = resolve_joint_map(bvh, load_joint_map(map_path) if map_path else None, str(path))
     joints, ends = bvh_positions(bvh)

@@ -57,10 +57,23 @@ def test_custom_map_and_unknown_skeleton(tmp_path):
         retarget_bvh(renamed, target=[0, 0, 0], map_path=mapping)
 
 
+def _first_motion_value(text: str, value: str) -> str:
+    """The BVH text with the first number after 'Frame Time:' replaced by ``value``."""
+    head, sep, tail = text.partition("Frame Time:")
+    lines = tail.split("\n")
+    numbers = lines[1].split()
+    lines[1] = " ".join([value] + numbers[1:])
+    return head + sep + "\n".join(lines)
+
+
 @pytest.mark.parametrize("mutate,needle", [
     (lambda t: t.replace("HIERARCHY", "HIERARCHIE"), "expected 'HIERARCHY'"),
     (lambda t: t.replace("Frames: 9", "Frames: 10"), "MOTION has"),
     (lambda t: t.replace("Xposition", "Wposition", 1), "unknown channel"),
+    (lambda t: _first_motion_value(t, "nan"), "is not a finite value"),
+    (lambda t: _first_motion_value(t, "abc"), "MOTION value 'abc' is not a number"),
+    (lambda t: _first_motion_value(t, "1e308"), "is not a finite value within"),
+    (lambda t: t.replace("Frames: 9", "Frames: nine"), "MOTION needs 'Frames: N'"),
 ])
 def test_malformed_files(tmp_path, mutate, needle):
     bad = tmp_path / "bad.bvh"
@@ -87,3 +100,9 @@ def test_motive_naming_is_recognised(tmp_path):
     assert clip.params["joint_map"]["right_elbow"] == "Skeleton_RFArm"
     r = pointing_reward(clip.keypoint("right_elbow"), clip.keypoint("right_wrist"), clip.target)
     assert r[4] > 0.6
+
+
+@pytest.mark.parametrize("scale", [0.0, -1.0, float("nan"), 100.0])
+def test_a_bad_scale_is_refused(scale):
+    with pytest.raises(BVHError, match="--scale"):
+        retarget_bvh(FIXTURE, target=[-18, 138, 200], scale=scale)
