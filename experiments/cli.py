@@ -398,6 +398,7 @@ def main(argv: list[str] | None = None) -> int:
     from pointing_task.evaluation.render import RenderError
     from pointing_task.evaluation.report import ReportError
     from pointing_task.study.analysis import StudyAnalysisError
+    from pointing_task.study.store import StudyStoreError
     from pointing_task.study.stimuli import StimuliError
 
     args = build_parser().parse_args(argv)
@@ -407,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.func(args)
     except (CommandError, ExperimentError, TaskError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError,
-            StudyAnalysisError, StimuliError, FileExistsError, FileNotFoundError) as e:
+            StudyAnalysisError, StudyStoreError, StimuliError, FileExistsError, FileNotFoundError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:  # Ctrl-C: one line; outputs are written to temporary names, so nothing is half-done

@@ -44,12 +44,25 @@ def _app(args: argparse.Namespace, admin_token: str):
 def cmd_serve(args: argparse.Namespace) -> None:
     from pointing_task.study.server import serve
 
-    token = args.admin_token or os.environ.get(ADMIN_ENV)
-    if not token:
+    token = os.environ.get(ADMIN_ENV)
+    if args.admin_token_file:
+        try:
+            token = Path(args.admin_token_file).read_text().strip()
+        except OSError as e:
+            raise CommandError(f"--admin-token-file {args.admin_token_file}: {e.strerror}") from None
+    token = args.admin_token or token
+    generated = not token
+    if generated:
         token = secrets.token_urlsafe(18)
-        print(f"admin token (CSV export: GET /api/admin/export.csv with 'Authorization: Bearer …'): {token}",
-              flush=True)
-    app = _app(args, token)
+    app = _app(args, token)  # the database and stimuli are checked before anything is written
+    if generated:  # the new secret goes to a private file beside the database, never to stdout
+        path = Path(f"{args.db}.admin-token")
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(token + "\n")
+        os.chmod(path, 0o600)
+        print(f"admin token written to {path} (mode 0600); CSV export: GET /api/admin/export.csv with "
+              "'Authorization: Bearer <token>'", flush=True)
     where = f"http://{'localhost' if args.host in ('127.0.0.1', 'localhost') else args.host}:{args.port}/"
     print(f"study of {', '.join(app.state.systems)} on {where} (WebXR needs https or localhost); "
           f"answers in {args.db}", flush=True)
@@ -102,7 +115,9 @@ def add_study_parser(sub) -> None:
     design_args(p)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
-    p.add_argument("--admin-token", help=f"secret of the CSV export (default ${ADMIN_ENV}, else a new one, printed)")
+    p.add_argument("--admin-token", help="secret of the CSV export (visible in the process list: prefer "
+                                         f"${ADMIN_ENV} or --admin-token-file; default: a new one written to DB.admin-token)")
+    p.add_argument("--admin-token-file", help="a file holding the admin token")
     p.add_argument("--seed", type=int, default=None, help="seed of the participants' plans (default: random)")
     p.set_defaults(func=cmd_serve)
 

@@ -6,6 +6,8 @@ import csv
 import io
 import json
 import sqlite3
+import subprocess
+import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import httpx
@@ -270,3 +272,69 @@ def test_cli_refuses_bad_input(stimuli, tmp_path, capsys):
     assert "at most the 16" in capsys.readouterr().err
     assert main(["study", "export-stimuli", "--systems", "gt_nn", "--out", str(stimuli)]) == 2
     assert "exists" in capsys.readouterr().err
+
+
+def test_the_server_refuses_huge_ids_and_bodies_and_answers_in_one_format(stimuli, tmp_path):
+    client = make_client(stimuli, tmp_path / "s.sqlite")
+    pid, headers = new_participant(client)
+    url = f"/api/participants/{pid}/answers"
+    r = client.post(url, headers=headers, json={"trial_id": 2 ** 63, "rating": 3})
+    assert r.status_code == 422 and "trial_id" in r.json()["error"]  # not a 500 from SQLite's INTEGER
+    big = b'{"trial_id": 1, "rating": 3, "pad": "' + b"x" * (10 * 1024 * 1024) + b'"}'
+    r = client.post(url, headers=headers, content=big)
+    assert r.status_code == 413 and "over 65536 bytes" in r.json()["error"]  # refused by its length, unread
+    r = client.post(url, headers={**headers, "Content-Type": "application/json"}, content=b'{"trial_id": "\xff\xfe"}')
+    assert r.status_code == 422 and r.json()["error"].startswith("malformed request")  # invalid UTF-8
+    r = client.get("/api/nowhere")
+    assert r.status_code == 404 and set(r.json()) == {"error"}
+    assert client.get("/docs").status_code == 404  # no Swagger page (it loads from a CDN)
+
+
+def test_wrong_admin_tokens_are_rate_limited(stimuli, tmp_path):
+    client = make_client(stimuli, tmp_path / "s.sqlite")
+    codes = [client.get("/api/admin/export.csv", headers={"Authorization": "Bearer wrong-token"}).status_code
+             for _ in range(12)]
+    assert codes[:10] == [403] * 10 and codes[10:] == [429, 429]
+    assert client.get("/api/admin/export.csv", headers={"Authorization": f"Bearer {ADMIN}"}).status_code == 429
+
+
+def test_the_database_is_private_and_a_wrong_file_is_refused(stimuli, tmp_path):
+    import stat
+
+    from pointing_task.study.store import StudyStore, StudyStoreError
+
+    db = tmp_path / "s.sqlite"
+    make_client(stimuli, db)
+    assert stat.S_IMODE(db.stat().st_mode) == 0o600
+    text = tmp_path / "notes.txt"
+    text.write_text("not a database\n")
+    with pytest.raises(StudyStoreError, match="not an SQLite database"):
+        StudyStore(text)
+    with pytest.raises(StudyStoreError, match="is a folder"):
+        StudyStore(tmp_path)
+    for args in (["serve", "--db", str(text), "--stimuli", str(stimuli)], ["analyze", str(text), "--out",
+                                                                           str(tmp_path / "a")]):
+        r = subprocess.run([sys.executable, "-m", "experiments.cli", "study", *args], capture_output=True, text=True)
+        assert r.returncode == 2 and "not an SQLite database" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_generated_admin_token_goes_to_a_private_file_not_stdout(stimuli, tmp_path, monkeypatch, capsys):
+    import argparse
+    import stat
+
+    import experiments.study_cli as study_cli
+
+    served = {}
+    monkeypatch.setattr("pointing_task.study.server.serve", lambda app, host, port: served.update(app=app))
+    monkeypatch.delenv(study_cli.ADMIN_ENV, raising=False)
+    db = tmp_path / "s.sqlite"
+    args = argparse.Namespace(admin_token=None, admin_token_file=None, db=str(db), stimuli=str(stimuli), systems=None,
+                              naturalness_samples=2, referential_samples=2, seed=0, host="127.0.0.1", port=8000)
+    study_cli.cmd_serve(args)
+    token_file = tmp_path / "s.sqlite.admin-token"
+    token = token_file.read_text().strip()
+    assert len(token) >= 20 and stat.S_IMODE(token_file.stat().st_mode) == 0o600 and "app" in served
+    out = capsys.readouterr().out
+    assert token not in out and str(token_file) in out
+    client = TestClient(served["app"])
+    assert client.get("/api/admin/export.csv", headers={"Authorization": f"Bearer {token}"}).status_code == 200

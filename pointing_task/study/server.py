@@ -24,6 +24,7 @@ import functools
 import hmac
 import os
 import threading
+import time
 from pathlib import Path
 from typing import Sequence
 
@@ -32,6 +33,7 @@ from fastapi import FastAPI, Header, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from pydantic import BaseModel, ConfigDict, Field
 
 from pointing_task.study.stimuli import load_manifest, load_record, view_eye
@@ -49,7 +51,7 @@ class Answer(BaseModel):
     """An answer post (exactly one of rating / choice, checked against the trial's stage)."""
 
     model_config = ConfigDict(extra="forbid")
-    trial_id: int
+    trial_id: int = Field(ge=0, le=2**63 - 1)  # an SQLite INTEGER
     rating: int | None = Field(default=None, ge=1, le=5)
     choice: int | None = Field(default=None, ge=0, le=2)
     response_ms: float | None = Field(default=None, ge=0)
@@ -58,6 +60,64 @@ class Answer(BaseModel):
 class NewParticipant(BaseModel):
     model_config = ConfigDict(extra="forbid")
     user_agent: str | None = Field(default=None, max_length=300)
+
+
+MAX_BODY_BYTES = 64 * 1024
+"""Largest request body the server reads (an answer is ~100 bytes); more is refused with 413 unread."""
+
+
+class BodyLimit:
+    """ASGI middleware: 413 for a body over ``limit`` bytes, by its Content-Length before reading it,
+    or as soon as a body without one passes the limit."""
+
+    def __init__(self, app, limit: int):
+        self.app, self.limit = app, limit
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        length = dict(scope.get("headers") or []).get(b"content-length")
+        if length is not None and (not length.isdigit() or int(length) > self.limit):
+            return await self._refuse(send)
+        seen = 0
+
+        async def counted():
+            nonlocal seen
+            message = await receive()
+            seen += len(message.get("body", b""))
+            if seen > self.limit:
+                raise _TooLarge()
+            return message
+
+        try:
+            await self.app(scope, counted, send)
+        except _TooLarge:
+            await self._refuse(send)
+
+    async def _refuse(self, send):
+        await JSONResponse({"error": f"request body over {self.limit} bytes"}, status_code=413)(
+            {"type": "http"}, None, send)
+
+
+class _TooLarge(Exception):
+    pass
+
+
+class AdminFailures:
+    """Wrong admin tokens in the last minute: after ``limit`` of them the export answers 429."""
+
+    def __init__(self, limit: int = 10, window_s: float = 60.0):
+        self.limit, self.window_s, self._times, self._lock = limit, window_s, [], threading.Lock()
+
+    def add(self) -> None:
+        with self._lock:
+            self._times.append(time.monotonic())
+
+    def blocked(self) -> bool:
+        with self._lock:
+            cutoff = time.monotonic() - self.window_s
+            self._times = [t for t in self._times if t > cutoff]
+            return len(self._times) >= self.limit
 
 
 def bearer(authorization: str | None) -> str | None:
@@ -117,13 +177,22 @@ def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: s
     rng_lock = threading.Lock()
 
     app = FastAPI(title="pointing-amp perceptual study", version="1",
-                  description=__doc__.split("\n\n", 1)[1] if __doc__ else None)
+                  description=__doc__.split("\n\n", 1)[1] if __doc__ else None,
+                  docs_url=None, redoc_url=None)  # no Swagger page: it loads from a CDN (the API is in docs/study.md)
+    app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
+    failures = AdminFailures()
     app.state.store = store
     app.state.systems = systems
 
     @app.exception_handler(AnswerError)
     async def answer_error(request: Request, exc: AnswerError):
         return JSONResponse({"error": str(exc)}, status_code=exc.status)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException):
+        if exc.status_code == 400:  # FastAPI could not decode the body (invalid UTF-8, say): malformed, as below
+            return JSONResponse({"error": f"malformed request: {exc.detail}"}, status_code=422)
+        return JSONResponse({"error": str(exc.detail)}, status_code=exc.status_code, headers=exc.headers)
 
     @app.exception_handler(RequestValidationError)
     async def invalid_body(request: Request, exc: RequestValidationError):
@@ -171,7 +240,10 @@ def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: s
         given = bearer(authorization)
         if not given:
             raise AnswerError(401, "missing admin token (send 'Authorization: Bearer <admin token>')")
+        if failures.blocked():
+            raise AnswerError(429, "too many wrong admin tokens; try again in a minute")
         if not hmac.compare_digest(given.encode(), admin_token.encode()):
+            failures.add()
             raise AnswerError(403, "wrong admin token")
         return Response(store.export_csv(), media_type="text/csv",
                         headers={"Content-Disposition": 'attachment; filename="study.csv"'})

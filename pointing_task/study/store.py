@@ -53,6 +53,13 @@ CREATE TABLE IF NOT EXISTS answers (
 DESIGN_KEY = "design"
 
 
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+class StudyStoreError(ValueError):
+    """A --db that is a folder or not an SQLite study database."""
+
+
 class AnswerError(ValueError):
     """A refused request; ``status`` is the HTTP status the server answers with."""
 
@@ -106,14 +113,28 @@ class StudyStore:
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
+        if self.path.is_dir():
+            raise StudyStoreError(f"{self.path}: is a folder, not a study database file")
+        if self.path.is_file() and self.path.stat().st_size:
+            with open(self.path, "rb") as f:
+                if f.read(16) != SQLITE_MAGIC:
+                    raise StudyStoreError(f"{self.path}: not an SQLite database (not a study database)")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._con = sqlite3.connect(self.path, check_same_thread=False, timeout=30.0, isolation_level=None)
-        self._con.row_factory = sqlite3.Row
-        self._lock = threading.Lock()
-        with self._lock:
-            self._con.execute("PRAGMA journal_mode=WAL")
-            self._con.execute("PRAGMA foreign_keys=ON")
-            self._con.executescript(SCHEMA)
+        if not self.path.exists():  # private from the first byte: answers and token hashes
+            os.close(os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+        try:
+            self._con = sqlite3.connect(self.path, check_same_thread=False, timeout=30.0, isolation_level=None)
+            self._con.row_factory = sqlite3.Row
+            self._lock = threading.Lock()
+            with self._lock:
+                self._con.execute("PRAGMA journal_mode=WAL")
+                self._con.execute("PRAGMA foreign_keys=ON")
+                self._con.executescript(SCHEMA)
+        except sqlite3.DatabaseError as e:
+            raise StudyStoreError(f"{self.path}: not a usable study database ({e})") from None
+        for f in (self.path, Path(f"{self.path}-wal"), Path(f"{self.path}-shm")):
+            if f.exists():
+                os.chmod(f, 0o600)
 
     def close(self) -> None:
         with self._lock:
