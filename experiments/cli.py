@@ -408,7 +408,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.func(args)
     except (CommandError, ExperimentError, TaskError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError,
-            StudyAnalysisError, StudyStoreError, StimuliError, FileExistsError, FileNotFoundError) as e:
+            StudyAnalysisError, StudyStoreError, StimuliError, FileExistsError, FileNotFoundError, PermissionError,
+            NotADirectoryError, IsADirectoryError) as e:
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:  # Ctrl-C: one line; outputs are written to temporary names, so nothing is half-done

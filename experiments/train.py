@@ -14,7 +14,6 @@ import io
 import json
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -109,11 +108,11 @@ def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
 def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> list[Path]:
     """Copy ``files`` ({subfolder: names}) and each subfolder's training curves (``curves.csv``, every
     5th step of its TensorBoard scalars) to ``dest`` atomically."""
-    from motions.clip import replace_folder
+    from motions.clip import replace_folder, staging_folder
 
 
     dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}."))
+    tmp = staging_folder(dest)
     try:
         for sub, names in files.items():
             (tmp / sub).mkdir(exist_ok=True)

@@ -112,6 +112,29 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
+
+
+def staging_folder(out: Path) -> Path:
+    """A new hidden temp folder beside ``out`` to build it in (then :func:`replace_folder`), named
+    ``.<out>.pid<PID>.<random>``; staging folders of ``out`` left by processes that no longer run (a
+    ``kill -9``) are removed first."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for old in out.parent.glob(f".{out.name}.pid*"):
+        m = re.fullmatch(rf"\.{re.escape(out.name)}\.pid(\d+)\..+", old.name)
+        if m and old.is_dir() and not _pid_alive(int(m.group(1))):
+            shutil.rmtree(old, ignore_errors=True)
+    return Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.pid{os.getpid()}."))
+
+
 def replace_folder(tmp: Path, out: Path) -> None:
     """Move a completed temp folder to ``out`` (replacing an old ``out``), with umask permissions."""
     os.chmod(tmp, default_mode(directory=True))

@@ -6,12 +6,12 @@ import dataclasses
 import json
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from motions.clip import Clip, ClipFormatError, atomic_write_bytes, load_clip, replace_folder, save_clip
+from motions.clip import (Clip, ClipFormatError, atomic_write_bytes, load_clip, replace_folder, save_clip,
+                          staging_folder)
 
 MANIFEST = "manifest.json"
 SPLITS = ("train", "test")
@@ -49,11 +49,25 @@ def write_manifest(root: Path, manifest: dict) -> None:
     atomic_write_bytes(Path(root) / MANIFEST, text.encode())
 
 
+def check_can_create(out: str | os.PathLike) -> None:
+    """Refuse, naming the path given, an output whose nearest existing ancestor is a file or is not
+    writable (checked before any work, so that minutes of it are not lost at the end)."""
+    out = Path(out)
+    ancestor = out.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise FileExistsError(f"cannot create {out}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise PermissionError(f"cannot create {out}: {ancestor} is not writable")
+
+
 def check_output_folder(out: str | os.PathLike) -> None:
     """Refuse a destination that is a file or a non-empty folder that is not a dataset."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"{out} exists and is a file; --out must be a folder")
+    check_can_create(out)
     if out.exists() and any(out.iterdir()) and not (out / MANIFEST).is_file():
         raise FileExistsError(f"{out} exists and is not a dataset folder (no {MANIFEST}); choose an empty --out")
 
@@ -71,7 +85,7 @@ def write_dataset(out: str | os.PathLike, entries: list[tuple[str, Clip, str, di
     out = Path(out)
     check_output_folder(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    tmp = staging_folder(out)
     try:
         records = []
         for name, clip, split, extra in entries:

@@ -106,3 +106,13 @@ def test_report_on_invalid_metrics_and_point_into_a_folder_are_one_line(tmp_path
     r = subprocess.run([sys.executable, "-m", "experiments.cli", "point", "2", "-0.5", "1.4", "--system", "ik", "--out",
                         str(tmp_path / "g.npz")], capture_output=True, text=True)
     assert r.returncode == 2 and "is a folder" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_an_out_under_a_file_is_refused_before_any_work(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    for cmd in (["data", "synth", "--out", str(tmp_path / "afile" / "ds")],
+                ["eval", "--systems", "gt_nn", "--out", str(tmp_path / "afile" / "eval")]):
+        r = subprocess.run([sys.executable, "-m", "experiments.cli", *cmd], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and r.stderr.strip() == (f"pointing: error: cannot create {tmp_path / 'afile' / cmd[-1].split('/')[-1]}: "
+                                                         f"{tmp_path / 'afile'} is a file, not a folder")
+        assert "generating clips" not in r.stderr  # refused before the work

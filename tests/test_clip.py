@@ -108,3 +108,19 @@ def test_a_clip_with_corrupt_compressed_bytes_gets_one_clear_error(tmp_path):
     bad.write_bytes(bytes(data))
     with pytest.raises(ClipFormatError, match="not a readable .npz clip"):
         load_clip(bad)
+
+
+def test_staging_folders_of_dead_processes_are_removed(tmp_path):
+    import os
+
+    from motions.clip import staging_folder
+
+    out = tmp_path / "ds"
+    dead = tmp_path / ".ds.pid999999999.abc"  # no such process
+    live = tmp_path / f".ds.pid{os.getpid()}.xyz"  # this one: still building
+    other = tmp_path / ".dsx.pid999999999.abc"  # another output's
+    for folder in (dead, live, other):
+        folder.mkdir()
+    new = staging_folder(out)
+    assert new.is_dir() and new.name.startswith(f".ds.pid{os.getpid()}.")
+    assert not dead.exists() and live.exists() and other.exists()

@@ -20,7 +20,6 @@ import json
 import os
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -28,8 +27,8 @@ from typing import Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from motions.clip import replace_folder
-from motions.dataset import DEFAULT_DATASET, load_dataset
+from motions.clip import replace_folder, staging_folder
+from motions.dataset import DEFAULT_DATASET, check_can_create, load_dataset
 from pointing_task.evaluation import paper
 from pointing_task.evaluation.accuracy import cylinder_ranges, retracted, spherical_grid
 from pointing_task.evaluation.defaults import GRID_PER_AXIS, OBSERVERS, REFERENTIAL_TARGETS
@@ -76,6 +75,7 @@ def check_out_folder(out: Path) -> None:
     """Refuse a file, or a non-empty folder that is not an evaluation folder."""
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"{out} exists and is a file; --out must be a folder")
+    check_can_create(out)
     if out.exists() and any(out.iterdir()) and not (out / METRICS).is_file():
         raise FileExistsError(f"{out} is not an evaluation folder (no {METRICS}); choose an empty --out")
 
@@ -99,7 +99,7 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
     test_targets = np.array([c.target for c in test_clips])
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    tmp = staging_folder(out)
     try:
         pd.DataFrame(train, columns=list("xyz")).to_csv(tmp / "train_targets.csv", index=False)
         pd.DataFrame(test_targets, columns=list("xyz")).to_csv(tmp / "test_targets.csv", index=False)

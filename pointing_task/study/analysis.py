@@ -24,14 +24,13 @@ import itertools
 import json
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy.stats import wilcoxon
 
-from motions.clip import replace_folder
+from motions.clip import replace_folder, staging_folder
 from pointing_task.study.store import StudyStore
 
 ALPHA = 0.01
@@ -200,7 +199,7 @@ def analyze(db: str | os.PathLike, out: str | os.PathLike, alpha: float = ALPHA)
                "views": json.loads(views.to_json(orient="records"))}
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    tmp = staging_folder(out)
     try:
         means.to_csv(tmp / "participant_means.csv", index=False)
         tests.to_csv(tmp / "tests.csv", index=False)

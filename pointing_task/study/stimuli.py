@@ -17,13 +17,12 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
-from motions.clip import replace_folder
+from motions.clip import replace_folder, staging_folder
 from motions.dataset import DEFAULT_DATASET, load_dataset
 from motions.humanoid import keypoint_names
 from motions.kinematics import full_body_kinematics
@@ -111,7 +110,7 @@ def export_stimuli(systems: Sequence[str], out: str | os.PathLike, num_targets: 
     targets, distractors = sample_trials(num_targets, cylinder_ranges(ds.targets("train")),
                                          np.random.default_rng(seed))
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    tmp = staging_folder(out)
     try:
         about, accuracy, names = {}, {}, keypoint_names("full_body")  # one order for every system
         for system in built:
