@@ -62,7 +62,7 @@ def test_extends_merges_a_base_recipe_key_by_key(tmp_path):
     exp = load_experiment(tmp_path / "child.yaml")
     # the child's env key wins, the base's other env key stays, nested mappings merge
     assert exp["iterations"] == 7 and exp["env"] == {"goal_gate": "none", "rest_sigma_m": 0.1}
-    assert exp["algorithm"]["amp_cfg"]["discriminator"] == "pfnn" and exp["algorithm"]["clip_param"] == 0.2
+    assert exp["algorithm"]["amp_cfg"]["discriminator"] == "pfnn" and exp["algorithm"]["num_learning_epochs"] == 4
     (tmp_path / "a.yaml").write_text("extends: b.yaml\nname: a\n")
     (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
     with pytest.raises(ExperimentError, match="cycle"):
