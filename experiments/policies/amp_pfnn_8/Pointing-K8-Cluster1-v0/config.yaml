@@ -6,7 +6,7 @@ experiment:
   seed: 0
   env:
     goal_gate: latch
-    rest_sigma_m: 0.1
+    rest_sigma_m: 0.25
     rest_after_point: true
     phase_input: true
     action_offset: rest
@@ -25,9 +25,9 @@ experiment:
     lam: 0.95
     value_loss_coef: 1.0
     entropy_coef: 0.0
-    learning_rate: 0.0003
+    learning_rate: 5.0e-05
     max_grad_norm: 1.0
-    schedule: adaptive
+    schedule: fixed
     desired_kl: 0.01
     amp_cfg:
       task_reward_weight: 0.7
@@ -72,9 +72,9 @@ train_cfg:
     lam: 0.95
     value_loss_coef: 1.0
     entropy_coef: 0.0
-    learning_rate: 0.0003
+    learning_rate: 5.0e-05
     max_grad_norm: 1.0
-    schedule: adaptive
+    schedule: fixed
     desired_kl: 0.01
     amp_cfg:
       task_reward_weight: 0.7
@@ -110,8 +110,9 @@ env_cfg:
   hand_input: true
   aim_input: true
   goal_gate: latch
-  rest_sigma_m: 0.1
+  rest_sigma_m: 0.25
   rest_after_point: true
+  rest_before_raise: false
   aim_sigma_deg: 0.0
   episode_margin_s: 0.5
   random_start_fraction: 0.5
