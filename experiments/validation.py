@@ -8,7 +8,9 @@ gesture that points but never retracts counts half its accuracy; one that retrac
 counts nothing. (Retraction is learned late, if at all, in a short training: the half credit still
 ranks the iterations of a policy that has not learned it yet by accuracy.) A gesture whose peak wrist
 speed is above :data:`PEAK_SPEED_LIMIT` × the fastest training clip's counts in proportion
-(limit / peak): an iteration that points by jerking the arm up is not kept over a smooth one.
+(limit / peak), and one whose free arm travels more than :data:`FREE_ARM_LIMIT_M` likewise (limit /
+excursion): an iteration that points by jerking the arm up or waving the other one is not kept over
+a smooth, still one.
 """
 
 from __future__ import annotations
@@ -20,6 +22,9 @@ from pointing_task.evaluation.naturalness import gesture_quality, motion_quality
 
 PEAK_SPEED_LIMIT = 1.25
 """× the training clips' fastest peak wrist speed: above it, a validation gesture's score shrinks."""
+FREE_ARM_LIMIT_M = 0.15
+"""m: a free (non-pointing) wrist that travels further than this from where it started shrinks the
+gesture's score in proportion (the clips' p95 is 7.5 cm, GT-NN's 8.5 cm)."""
 
 
 def clips_peak_speed(clips) -> float:
@@ -33,7 +38,7 @@ def gesture_scores(motions, targets: np.ndarray, peak_limit: float | None = None
     """Accuracy, structure and motion quality of gestures at their targets (the evaluation's measures:
     the median acceleration RMS, the p95 peak speed and free-arm excursion, the mean high-frequency
     share). With ``peak_limit`` (m/s), each gesture's score is scaled by min(1, peak_limit / its peak
-    wrist speed) (module docstring)."""
+    wrist speed) · min(1, FREE_ARM_LIMIT_M / its free arm's excursion) (module docstring)."""
     acc = [m.accuracy(t) for m, t in zip(motions, targets)]
     r = np.array([a.r_pt for a in acc])
     back = np.array([retracted(m.pointing_arm()[1]) for m in motions])
@@ -43,7 +48,9 @@ def gesture_scores(motions, targets: np.ndarray, peak_limit: float | None = None
     smooth = np.ones(len(motions))
     if peak_limit is not None:
         peaks = np.array([q["peak_wrist_speed_mps"] for q in per])
-        smooth = np.minimum(1.0, peak_limit / np.maximum(peaks, 1e-9))
+        free = np.array([q["free_arm_excursion_m"] for q in per])
+        smooth = (np.minimum(1.0, peak_limit / np.maximum(peaks, 1e-9))
+                  * np.minimum(1.0, FREE_ARM_LIMIT_M / np.maximum(free, 1e-9)))
     return {"mean_r_pt": float(r.mean()), "mean_angle_deg": float(angles.mean()),
             "median_angle_deg": float(np.median(angles)), "held_fraction": float(np.mean([a.held for a in acc])),
             "retracted_fraction": float(back.mean()), "complete_r_pt": float((r * back).mean()),

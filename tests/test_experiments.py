@@ -293,3 +293,25 @@ def test_a_run_name_that_is_a_path_is_refused_before_anything_is_written(tmp_pat
                        capture_output=True, text=True)
     assert r.returncode == 2 and "name: must be a plain folder name" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "runs").exists() and not (tmp_path.parent / "escape").exists()
+
+
+def test_validation_score_shrinks_a_gesture_that_waves_the_free_arm():
+    import dataclasses
+
+    from motions.dataset import load_dataset
+    from experiments.validation import FREE_ARM_LIMIT_M, gesture_scores
+    from pointing_task.evaluation.naturalness import gesture_quality
+    from pointing_task.evaluation.systems import Motion
+
+    clip = load_dataset().split("train")[0]
+    motion, target = Motion.from_clip(clip), clip.target[None]
+    free = "left" if motion.hand == "right" else "right"
+    kp = motion.keypoints.copy()
+    j = motion.keypoint_names.index(f"{free}_wrist")
+    kp[:, j, 2] += np.linspace(0.0, 2 * FREE_ARM_LIMIT_M, len(kp))  # the free wrist rises 0.30 m
+    waving = dataclasses.replace(motion, keypoints=kp)
+    assert gesture_quality(waving)["free_arm_excursion_m"] == pytest.approx(2 * FREE_ARM_LIMIT_M, abs=0.02)
+    still = gesture_scores([motion], target, peak_limit=100.0)["score"]
+    # by hand: twice the limit counts half (the pointing arm is the same)
+    assert gesture_quality(motion)["free_arm_excursion_m"] < FREE_ARM_LIMIT_M  # the clip's own free arm is still
+    assert gesture_scores([waving], target, peak_limit=100.0)["score"] == pytest.approx(still / 2, rel=0.05)
