@@ -5,30 +5,27 @@ experiment:
   iterations: 900
   seed: 0
   env:
-    goal_gate: ramp
-    rest_sigma_m: 0.1
+    goal_gate: latch
+    rest_sigma_m: 0.25
     rest_after_point: true
     phase_input: true
+    action_offset: rest
+    action_scale: 1.5
+    action_rate_weight: 0.05
+    random_start_fraction: 0.5
   runner:
     num_steps_per_env: 16
     save_interval: 50
   algorithm:
     class_name: rsl_amp:AMPPPO
     num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
     entropy_coef: 0.0
-    learning_rate: 0.0003
-    max_grad_norm: 1.0
-    schedule: adaptive
-    desired_kl: 0.01
+    learning_rate: 5.0e-05
     amp_cfg:
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -38,7 +35,8 @@ experiment:
     obs_normalization: true
     distribution_cfg:
       class_name: GaussianDistribution
-      init_std: 0.3
+      init_std: 0.1
+      learn_std: false
   critic:
     class_name: MLPModel
     hidden_dims:
@@ -49,6 +47,7 @@ experiment:
   update_threads: 2
   validate_every: 50
   validation_targets: 64
+  model: amp
 task: Pointing-K3-Cluster0-v0
 train_cfg:
   num_steps_per_env: 16
@@ -61,20 +60,13 @@ train_cfg:
   algorithm:
     class_name: rsl_amp:AMPPPO
     num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
     entropy_coef: 0.0
-    learning_rate: 0.0003
-    max_grad_norm: 1.0
-    schedule: adaptive
-    desired_kl: 0.01
+    learning_rate: 5.0e-05
     amp_cfg:
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -84,7 +76,8 @@ train_cfg:
     obs_normalization: true
     distribution_cfg:
       class_name: GaussianDistribution
-      init_std: 0.3
+      init_std: 0.1
+      learn_std: false
   critic:
     class_name: MLPModel
     hidden_dims:
@@ -103,14 +96,19 @@ env_cfg:
   phase_input: true
   hand_input: true
   aim_input: true
-  goal_gate: ramp
-  rest_sigma_m: 0.1
+  goal_gate: latch
+  rest_sigma_m: 0.25
   rest_after_point: true
+  rest_before_raise: false
+  aim_sigma_deg: 0.0
   episode_margin_s: 0.5
-  random_start_fraction: 0.25
+  random_start_fraction: 0.5
   fall_height_m: 0.6
   max_joint_speed: 100.0
   action_clip: 1.0
+  action_offset: rest
+  action_scale: 1.5
+  action_rate_weight: 0.05
   nthread: 0
   seed: 0
   device: cpu
