@@ -106,7 +106,7 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
         model.eval()
         with torch.no_grad():
             v = float(model.nll_bits_per_frame(vp, vc))
-            motions = MoGlowSystem(model, data.meta(), exp["temperature"], seed=0).generate(test_targets)
+            motions = MoGlowSystem(model, data.meta, exp["temperature"], seed=0).generate(test_targets)
         model.train()
         torch.set_num_threads(exp["threads"])
         return v, float(np.mean([m.accuracy(t).r_pt for m, t in zip(motions, test_targets)]))
@@ -154,7 +154,7 @@ def train_moglow(exp: dict, out: str | Path, resume: str | Path | None = None,
                 loss_sum, loss_n = 0.0, 0
                 if score(val, val_r_pt) > best["score"]:
                     best = {"val_nll_bits": val, "val_r_pt": val_r_pt, "score": score(val, val_r_pt), "step": step}
-                    save_model_file(run / MODEL_FILE, model, data.meta(), exp["temperature"], step, val)
+                    save_model_file(run / MODEL_FILE, model, data.meta, exp["temperature"], step, val)
                 save_checkpoint()
                 if exp["patience"] and step - best["step"] >= exp["patience"] * exp["validate_every"]:
                     stopped = step

@@ -118,32 +118,6 @@ def clip_sequence(clip: Clip, spec: WindowSpec) -> tuple[np.ndarray, np.ndarray,
     return poses, character_frame_target(clip), indicator
 
 
-@dataclasses.dataclass
-class MoGlowData:
-    """Standardised training (or validation) windows and everything synthesis needs."""
-
-    poses: np.ndarray
-    """(W, N, D) standardised poses."""
-    controls: np.ndarray
-    """(W, N, 4) standardised controls."""
-    pose_scaler: Standardizer
-    target_scaler: Standardizer
-    spec: WindowSpec
-    lead_s: float
-    """Median idle before the raise in the padded sequences, seconds (synthesis)."""
-    span_s: float
-    """Median raise-start → rest span, seconds (synthesis)."""
-    init_pose: np.ndarray
-    """(D,) the mean first pose, rad (the synthesis history)."""
-    template_qpos: np.ndarray
-    """(37,) a clip's first qpos: root and legs for the generated poses."""
-
-    def meta(self) -> "MoGlowMeta":
-        """What a checkpoint needs to synthesise (scalers, timing, template)."""
-        return MoGlowMeta(self.pose_scaler, self.target_scaler, self.spec, self.lead_s, self.span_s,
-                          np.asarray(self.init_pose, dtype=np.float64), np.asarray(self.template_qpos, dtype=np.float64))
-
-
 @dataclasses.dataclass(frozen=True)
 class MoGlowMeta:
     """The data facts a trained model is synthesised with (stored in its checkpoint, as JSON types)."""
@@ -176,6 +150,18 @@ class MoGlowMeta:
                    np.asarray(d["init_pose"], dtype=np.float64), np.asarray(d["template_qpos"], dtype=np.float64))
 
 
+@dataclasses.dataclass
+class MoGlowData:
+    """Standardised training (or validation) windows and everything synthesis needs."""
+
+    poses: np.ndarray
+    """(W, N, D) standardised poses."""
+    controls: np.ndarray
+    """(W, N, 4) standardised controls."""
+    meta: MoGlowMeta
+    """The scalers, window spec, timing and template these windows were made with (the checkpoint's)."""
+
+
 def windows(sequences: list[tuple[np.ndarray, np.ndarray, np.ndarray]], spec: WindowSpec):
     """(poses (W, N, D) rad, targets (W, 3), indicator (W, N)) of every 6 s window of every sequence."""
     n = int(round(spec.window_s * spec.fps))
@@ -200,23 +186,23 @@ def build_data(train: list[Clip], spec: WindowSpec | None = None) -> MoGlowData:
     target_scaler = Standardizer.fit(targets)
     lead = np.median([spec.lead_pad_s + c.phase_bounds[0] / c.fps for c in train])
     span = np.median([(c.phase_bounds[3] - c.phase_bounds[0]) / c.fps for c in train])
-    data = MoGlowData(np.zeros(0), np.zeros(0), pose_scaler, target_scaler, spec, float(lead), float(span),
+    meta = MoGlowMeta(pose_scaler, target_scaler, spec, float(lead), float(span),
                       np.mean([s[0][0] for s in seqs], axis=0), np.asarray(train[0].qpos[0], dtype=np.float64))
-    data.poses, data.controls = standardise(data, poses, targets, inds)
-    return data
+    return MoGlowData(*standardise(meta, poses, targets, inds), meta)
 
 
-def standardise(data: MoGlowData, poses: np.ndarray, targets: np.ndarray, inds: np.ndarray):
-    """Raw windows → the model's (poses, controls), float32."""
+def standardise(meta: MoGlowMeta, poses: np.ndarray, targets: np.ndarray, inds: np.ndarray):
+    """Raw windows → the model's (poses, controls), float32, with ``meta``'s scalers."""
     n = poses.shape[1]
-    ctrl = np.concatenate([np.repeat(data.target_scaler.apply(targets)[:, None], n, 1), inds[..., None]], axis=-1)
-    return data.pose_scaler.apply(poses).astype(np.float32), ctrl.astype(np.float32)
+    ctrl = np.concatenate([np.repeat(meta.target_scaler.apply(targets)[:, None], n, 1), inds[..., None]], axis=-1)
+    return meta.pose_scaler.apply(poses).astype(np.float32), ctrl.astype(np.float32)
 
 
 def validation_windows(data: MoGlowData, clips: list[Clip]) -> tuple[np.ndarray, np.ndarray]:
     """Held-out clips as standardised windows with the training scalers."""
-    poses, targets, inds = windows([clip_sequence(c, data.spec) for c in clips], data.spec)
-    return standardise(data, poses, targets, inds)
+    spec = data.meta.spec
+    poses, targets, inds = windows([clip_sequence(c, spec) for c in clips], spec)
+    return standardise(data.meta, poses, targets, inds)
 
 
 def synthesis_controls(meta: MoGlowMeta, targets_character: np.ndarray) -> tuple[np.ndarray, int, int]:

@@ -143,7 +143,7 @@ def test_data_windows_follow_the_paper():
     # joint angles reconstruct the clip's keypoints exactly (FK of the clip's own qpos at 20 fps)
     from motions.kinematics import full_body_kinematics
 
-    qpos = poses_to_qpos(data.meta(), data.pose_scaler.apply(poses[None, 20:23]))[0]
+    qpos = poses_to_qpos(data.meta, data.meta.pose_scaler.apply(poses[None, 20:23]))[0]
     kp = full_body_kinematics().keypoints(qpos)
     np.testing.assert_allclose(kp, train[0].keypoints[[0, 3, 6]], atol=1e-4)
     vp, vc = validation_windows(data, ds.split("test"))
