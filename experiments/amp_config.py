@@ -5,11 +5,11 @@ AMP experiment resolves to (its tasks and each policy's rsl-rl train_cfg). The k
 from __future__ import annotations
 
 import copy
-import dataclasses
 import functools
 import inspect
 
 from experiments.errors import ExperimentError
+from experiments.schema import NAME_PATTERN, dataclass_fields, strict_model, validate  # noqa: F401  (NAME_PATTERN re-exported)
 
 DEFAULTS = {
     "name": None,
@@ -50,33 +50,7 @@ def _ppo_keys() -> set:
                                                                "multi_gpu_cfg"} | {"class_name", "amp_cfg"}
 
 
-NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
-"""A run name is a plain folder name (no path separators, no ``..``): runs stay under ``--out``."""
 SECTIONS = ("env", "runner", "algorithm", "actor", "critic")
-
-
-def _strict_model(name: str, fields: dict):
-    """A pydantic model of ``fields`` ({key: (type, default)}) that forbids unknown keys and coerces
-    nothing (an int is still a float; a string is never a number or a bool)."""
-    import pydantic
-
-    return pydantic.create_model(name, __config__=pydantic.ConfigDict(extra="forbid", strict=True), **fields)
-
-
-def _dataclass_fields(cls, skip: tuple = ()) -> dict:
-    """{field: (annotation | None, None)} of a config dataclass, every field optional (overrides)."""
-    import typing
-
-    hints = typing.get_type_hints(cls)
-    out = {}
-    for f in dataclasses.fields(cls):
-        if f.name in skip:
-            continue
-        kind = hints[f.name]
-        if kind is tuple:  # a YAML sequence (hidden_dims)
-            kind = list[int]
-        out[f.name] = (kind | None, None)
-    return out
 
 
 @functools.lru_cache(maxsize=1)
@@ -92,50 +66,21 @@ def experiment_model():
 
     ppo = {n: (p.annotation, p.default) for n, p in inspect.signature(PPO.__init__).parameters.items()
            if n in _ppo_keys() and p.annotation is not inspect.Parameter.empty}
-    amp = _strict_model("amp_cfg", _dataclass_fields(AMPConfig, skip=("amp_dim",)))
-    algorithm = _strict_model("algorithm", {**ppo, "class_name": (str, ...), "amp_cfg": (amp, ...)})
-    model = _strict_model("model", {"class_name": (str, ...), "hidden_dims": (list[pydantic.PositiveInt], ...),
+    amp = strict_model("amp_cfg", dataclass_fields(AMPConfig, skip=("amp_dim",)))
+    algorithm = strict_model("algorithm", {**ppo, "class_name": (str, ...), "amp_cfg": (amp, ...)})
+    model = strict_model("model", {"class_name": (str, ...), "hidden_dims": (list[pydantic.PositiveInt], ...),
                                      "activation": (str, "elu"), "obs_normalization": (bool, True),
                                      "distribution_cfg": (dict[str, Any] | None, None)})
-    runner = _strict_model("runner", {"num_steps_per_env": (pydantic.PositiveInt, ...),
+    runner = strict_model("runner", {"num_steps_per_env": (pydantic.PositiveInt, ...),
                                       "save_interval": (pydantic.PositiveInt, ...)})
-    env = _strict_model("env", _dataclass_fields(PointingEnvCfg))
-    return _strict_model("experiment", {
+    env = strict_model("env", dataclass_fields(PointingEnvCfg))
+    return strict_model("experiment", {
         "name": (pydantic.constr(pattern=NAME_PATTERN), ...), "clusters": (Literal[1, 3, 8, "natural"], ...),
         "num_envs": (pydantic.PositiveInt, ...), "iterations": (pydantic.PositiveInt, ...),
         "seed": (pydantic.NonNegativeInt, ...), "env": (env, ...), "runner": (runner, ...),
         "algorithm": (algorithm, ...), "actor": (model, ...), "critic": (model, ...),
         "update_threads": (pydantic.PositiveInt, ...), "validate_every": (pydantic.NonNegativeInt, ...),
         "validation_targets": (pydantic.PositiveInt, ...)})
-
-
-def type_error_line(error, where: str) -> str:
-    """One line for a pydantic ValidationError: the first problem's dotted path, what was wrong, the value."""
-    first = error.errors()[0]
-    path = ".".join(str(p) for p in first["loc"])
-    got = first.get("input")
-    msg = first["msg"][:1].lower() + first["msg"][1:]
-    if first["type"] == "string_pattern_mismatch" and path == "name":
-        msg = "must be a plain folder name (letters, digits, '_', '.', '-'; no path)"
-    hint = ""
-    if isinstance(got, str) and first["type"] in ("float_type", "int_type"):
-        try:
-            float(got)
-            hint = (" (YAML reads an exponent without a dot as text: write 2.0e-5)" if "e" in got.lower()
-                    else " (a quoted number is text in YAML)")
-        except ValueError:
-            pass
-    return f"{where}: {path}: {msg}, got {got!r}{hint}"
-
-
-def check_types(exp: dict, where: str) -> None:
-    """Every value of a merged AMP experiment has its declared type (one line naming the first that has not)."""
-    import pydantic
-
-    try:
-        experiment_model().model_validate(exp)
-    except pydantic.ValidationError as e:
-        raise ExperimentError(type_error_line(e, where)) from None
 
 
 def load_amp_experiment(raw: dict, where: str) -> dict:
@@ -153,7 +98,7 @@ def load_amp_experiment(raw: dict, where: str) -> dict:
         exp[model] = _merge(DEFAULTS[model], raw.get(model, {}), f"{model}.", MODEL_KEYS)
     if not exp["name"] or not isinstance(exp["name"], str):
         raise ExperimentError(f"{where}: 'name' (a string) is required")
-    check_types(exp, where)
+    validate(experiment_model(), exp, where)
     from pointing_task.registry import TaskError, make_env_cfg
     from rsl_amp import AMPConfig
 

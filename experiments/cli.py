@@ -263,9 +263,10 @@ def cmd_train(args: argparse.Namespace) -> None:
     exp = load_experiment(args.experiment, args.set)
     for facts in experiment_kind(exp).train(exp, args.out, resume=args.resume):
         if "steps" in facts:  # MoGlow
-            print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min; kept step {facts['best_step']} "
-                  f"(by {facts['select_by']}): validation NLL {facts['best_val_nll_bits']:.2f} bits/frame, r_pt "
-                  f"{facts['best_val_r_pt']:.3f}; {facts['parameters'] / 1e6:.2f} M parameters")
+            kept = facts["kept"]
+            print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min; kept step {facts['best_step']}: "
+                  f"validation score {kept['score']:.3f}, r_pt {kept['mean_r_pt']:.3f}, retracted "
+                  f"{kept['retracted_fraction']:.2f}; {facts['parameters'] / 1e6:.2f} M parameters")
         else:
             print(f"{facts['task']}: {facts['iterations']} iterations, {facts['samples'] / 1e6:.2f} M samples, "
                   f"{facts['seconds'] / 60:.1f} min")
@@ -282,14 +283,9 @@ def _add_evaluation_size_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--observers", type=int, default=OBSERVERS, help="simulated observers per condition")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from experiments.study_cli import add_study_parser
+def _add_run_commands(sub) -> None:
+    """tasks, train, main, point, ship."""
     from motions.dataset import DEFAULT_DATASET
-
-    parser = argparse.ArgumentParser(prog="pointing", description="pointing-amp: pointing gestures with AMP")
-    sub = parser.add_subparsers(dest="command", required=True)
-    data = sub.add_parser("data", help="motion data: generate, import, inspect").add_subparsers(
-        dest="data_command", required=True)
 
     p = sub.add_parser("tasks", help="list the registered pointing tasks")
     p.add_argument("--dataset", default=str(DEFAULT_DATASET), help="dataset folder (default: the shipped one)")
@@ -330,6 +326,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="destination (experiments/policies/<name> to ship)")
     p.set_defaults(func=cmd_ship)
 
+
+def _add_evaluation_commands(sub) -> None:
+    """eval, report, render."""
+    from motions.dataset import DEFAULT_DATASET
+
     p = sub.add_parser("eval", help="evaluate systems: grid accuracy, KDE correlation, referential game, naturalness")
     p.add_argument("--systems", nargs="+", required=True, help="system names (e.g. gt_nn ik)")
     p.add_argument("--out", required=True, help="output folder (metrics.json and CSVs)")
@@ -356,8 +357,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=int, default=480)
     p.set_defaults(func=cmd_render)
 
-    add_study_parser(sub)
 
+def _add_data_commands(data) -> None:
+    """data synth, import-bvh, clusters, figures, validate."""
     p = data.add_parser("synth", help="generate the synthetic pointing dataset")
     p.add_argument("--seed", type=int, default=0, help="random seed (0 gives the shipped dataset)")
     p.add_argument("--out", required=True, help="output dataset folder")
@@ -386,6 +388,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = data.add_parser("validate", help="check every clip of a dataset folder against the format")
     p.add_argument("dir", help="dataset folder")
     p.set_defaults(func=cmd_validate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from experiments.study_cli import add_study_parser
+
+    parser = argparse.ArgumentParser(prog="pointing", description="pointing-amp: pointing gestures with AMP")
+    sub = parser.add_subparsers(dest="command", required=True)
+    data = sub.add_parser("data", help="motion data: generate, import, inspect").add_subparsers(
+        dest="data_command", required=True)
+    _add_run_commands(sub)
+    _add_evaluation_commands(sub)
+    add_study_parser(sub)
+    _add_data_commands(data)
     return parser
 
 

@@ -4,7 +4,7 @@
 
 ``tests/test_config_docs.py`` fails when the file and the code disagree. Each table lists a config
 class's fields with their type, default, the value the shipped AMP recipe (``experiments/recipes/amp.yaml``)
-sets, and the first sentence of the field's docstring.
+sets (MoGlow: ``experiments/moglow.yaml``), and the first sentence of the field's docstring.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 
 RECIPE = Path(__file__).resolve().parent / "recipes" / "amp.yaml"
+MOGLOW_YAML = Path(__file__).resolve().parent / "moglow.yaml"
 
 
 def field_docs(cls) -> dict[str, str]:
@@ -87,12 +88,26 @@ def experiment_table(recipe: dict) -> str:
     return "\n".join(rows)
 
 
+def moglow_table(shipped: dict) -> str:
+    from experiments.moglow_config import KEY_DOCS, MOGLOW_DEFAULTS
+
+    rows = ["| key | default | moglow.yaml | meaning |", "|---|---|---|---|"]
+    for key, value in MOGLOW_DEFAULTS.items():
+        mine = "" if key not in shipped or isinstance(shipped[key], dict) else _value(shipped[key])
+        rows.append(f"| `{key}` | {_value(value)} | {mine} | {KEY_DOCS[key]} |")
+    return "\n".join(rows)
+
+
 def config_reference() -> str:
     """The text of docs/config.md."""
     from pointing_task.config import PointingEnvCfg
     from rsl_amp import AMPConfig
 
+    from moglow.data import WindowSpec
+    from moglow.model import MoGlowConfig
+
     recipe = yaml.safe_load(RECIPE.read_text())
+    moglow = yaml.safe_load(MOGLOW_YAML.read_text())
     return "\n".join([
         "# Configuration reference (generated: `python -m experiments.config_docs > docs/config.md`)",
         "",
@@ -113,6 +128,20 @@ def config_reference() -> str:
         "## AMP (`algorithm.amp_cfg:`, `rsl_amp.AMPConfig`)",
         "",
         dataclass_table(AMPConfig, recipe.get("algorithm", {}).get("amp_cfg", {}), skip=("amp_dim",)),
+        "",
+        "## MoGlow experiment (`experiments/moglow_config.py`, `model: moglow`)",
+        "",
+        "The *recipe* column here is what `experiments/moglow.yaml` sets.",
+        "",
+        moglow_table(moglow),
+        "",
+        "### `moglow:` (`moglow.model.MoGlowConfig`)",
+        "",
+        dataclass_table(MoGlowConfig, moglow.get("moglow", {})),
+        "",
+        "### `windows:` (`moglow.data.WindowSpec`)",
+        "",
+        dataclass_table(WindowSpec, moglow.get("windows", {})),
         "",
     ])
 

@@ -9,7 +9,7 @@ warmup_steps: 200
 min_learning_rate: 1.0e-4
 validate_every: 100
 patience: 0                 # no early stopping: the NLL overfits after step 300, the samples keep improving
-select_by: val_r_pt         # keep the step whose synthesised test gestures point best (docs/moglow.md)
+validation_targets: 64      # gestures per validation, around the training targets (experiments/validation.py: one validator for every learner)
 temperature: 1.0
 moglow:
   flow_steps: 8

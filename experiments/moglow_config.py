@@ -1,61 +1,71 @@
 """The MoGlow experiment's keys (``experiments/moglow.yaml``; documented in ``experiments/moglow_train.py``):
-defaults, and the strict check that names a bad key or value."""
+defaults, and the typed strict check that names a bad key or value by its dotted path."""
 
 from __future__ import annotations
 
 import copy
-import dataclasses
+import functools
 
 from experiments.errors import ExperimentError
+from experiments.schema import NAME_PATTERN, dataclass_fields, strict_model, validate
+
+KEY_DOCS = {
+    "name": "run folder name", "model": "selects the MoGlow kind", "steps": "Adam steps",
+    "batch_size": "windows per step", "seed": "model initialisation and batch sampling",
+    "learning_rate": "Noam peak: linear warm-up, then ∝ step^-0.5", "warmup_steps": "steps of the warm-up",
+    "min_learning_rate": "floor of the Noam decay", "validate_every": "steps between validations (the best is kept)",
+    "validation_targets": "gestures per validation (experiments/validation.py)",
+    "patience": "stop after this many validations without a new best (0: never)", "threads": "torch threads",
+    "temperature": "sampling temperature of the evaluation system",
+    "moglow": "moglow.model.MoGlowConfig fields", "windows": "moglow.data.WindowSpec fields",
+    "dataset": "dataset folder (None: the shipped one)",
+}
+"""What each top-level key means (docs/config.md)."""
 
 MOGLOW_DEFAULTS = {
     "name": "moglow", "model": "moglow", "steps": 2000, "batch_size": 32, "seed": 0, "learning_rate": 1e-3,
-    "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "patience": 0, "threads": 2,
-    "temperature": 1.0, "select_by": "val_r_pt",
-    "moglow": {}, "windows": {}, "dataset": None,
+    "warmup_steps": 500, "min_learning_rate": 1e-4, "validate_every": 200, "validation_targets": 64,
+    "patience": 0, "threads": 2, "temperature": 1.0, "moglow": {}, "windows": {}, "dataset": None,
 }
-SELECT_BY = ("val_r_pt", "val_nll")
+
+
+@functools.lru_cache(maxsize=1)
+def experiment_model():
+    """The typed schema of a MoGlow experiment (after defaults are merged)."""
+    from typing import Literal
+
+    import pydantic
+
+    from moglow.data import WindowSpec
+    from moglow.model import MoGlowConfig
+
+    positive_int, positive = (pydantic.PositiveInt, ...), (pydantic.PositiveFloat, ...)
+    return strict_model("experiment", {
+        "name": (pydantic.constr(pattern=NAME_PATTERN), ...), "model": (Literal["moglow"], ...),
+        "steps": positive_int, "batch_size": positive_int, "seed": (pydantic.NonNegativeInt, ...),
+        "learning_rate": positive, "warmup_steps": positive_int, "min_learning_rate": positive,
+        "validate_every": positive_int, "validation_targets": positive_int,
+        "patience": (pydantic.NonNegativeInt, ...), "threads": positive_int, "temperature": positive,
+        "moglow": (strict_model("moglow", dataclass_fields(MoGlowConfig)), ...),
+        "windows": (strict_model("windows", dataclass_fields(WindowSpec)), ...),
+        "dataset": (str | None, None)})
 
 
 def load_moglow_experiment(raw: dict, where: str) -> dict:
-    """The MoGlow experiment dict: defaults merged, every key and value checked."""
-    from moglow.model import MoGlowConfig
+    """The MoGlow experiment dict: defaults merged, every key, type and value checked."""
     from moglow.data import WindowSpec
+    from moglow.model import MoGlowConfig
 
     unknown = sorted(set(raw) - set(MOGLOW_DEFAULTS))
     if unknown:
-        raise ExperimentError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(MOGLOW_DEFAULTS)}")
+        hint = (" (every learner now keeps the step with the best validation score: experiments/validation.py)"
+                if unknown[0] == "select_by" else "")
+        raise ExperimentError(f"{where}: unknown key {unknown[0]!r}; allowed: {sorted(MOGLOW_DEFAULTS)}{hint}")
     exp = {**copy.deepcopy(MOGLOW_DEFAULTS), **copy.deepcopy(raw)}
+    validate(experiment_model(), exp, where)
     for key, cls in (("moglow", MoGlowConfig), ("windows", WindowSpec)):
-        if not isinstance(exp[key], dict):
-            raise ExperimentError(f"{where}: {key} must be a mapping")
-        fields = {f.name for f in dataclasses.fields(cls)}
-        bad = sorted(set(exp[key]) - fields)
-        if bad:
-            raise ExperimentError(f"{where}: unknown key {key}.{bad[0]!r}; allowed: {sorted(fields)}")
         try:
-            cls(**exp[key])
+            cls(**exp[key])  # the dataclasses' own range checks
         except (TypeError, ValueError) as e:
-            raise ExperimentError(f"{where}: {e}") from None
-    for key in ("steps", "batch_size", "validate_every", "threads"):
-        if not isinstance(exp[key], int) or isinstance(exp[key], bool) or exp[key] < 1:
-            raise ExperimentError(f"{where}: {key} must be a positive integer, got {exp[key]!r}")
-    if not isinstance(exp["patience"], int) or isinstance(exp["patience"], bool) or exp["patience"] < 0:
-        raise ExperimentError(f"{where}: patience must be an integer ≥ 0, got {exp['patience']!r}")
-    if not isinstance(exp["warmup_steps"], int) or isinstance(exp["warmup_steps"], bool) or exp["warmup_steps"] < 1:
-        raise ExperimentError(f"{where}: warmup_steps must be a positive integer, got {exp['warmup_steps']!r}")
-    for key in ("learning_rate", "min_learning_rate", "temperature"):
-        if not isinstance(exp[key], (int, float)) or isinstance(exp[key], bool) or not exp[key] > 0:
-            raise ExperimentError(f"{where}: {key} must be a positive number, got {exp[key]!r}")
-    if exp["select_by"] not in SELECT_BY:
-        raise ExperimentError(f"{where}: select_by must be one of {SELECT_BY}, got {exp['select_by']!r}")
-    if not isinstance(exp["name"], str) or not exp["name"]:
-        raise ExperimentError(f"{where}: 'name' (a string) is required")
-    import re
-
-    from experiments.amp_config import NAME_PATTERN
-
-    if not re.match(NAME_PATTERN, exp["name"]):
-        raise ExperimentError(f"{where}: name: must be a plain folder name (letters, digits, '_', '.', '-'; no path), "
-                              f"got {exp['name']!r}")
+            raise ExperimentError(f"{where}: {key}: {e}") from None
     return exp

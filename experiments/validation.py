@@ -1,8 +1,10 @@
-"""Which training iteration to keep: AMP training oscillates (the policy and discriminator chase each
-other), so the last iteration is not the best one. Every ``validate_every`` iterations the
-deterministic policy performs a gesture for each of ``validation_targets`` targets drawn from the
+"""Which training iteration to keep, for every learner (AMP policies and MoGlow alike): one validator
+and one score. AMP training oscillates (the policy and discriminator chase each other) and MoGlow's
+likelihood overfits while its samples still improve, so the last iteration is not the best one.
+Every ``validate_every`` iterations (MoGlow: steps) the learner's deterministic policy (MoGlow: its
+sampler, as the evaluation system runs it) performs a gesture for each of ``validation_targets`` targets drawn from the
 task's own training distribution (a training clip's target plus a uniform offset in the target box,
-seeded; never the evaluation grid), and the iteration with the best **gesture score** is kept: the
+seeded; never the evaluation grid, never a test clip), and the iteration with the best **gesture score** is kept: the
 mean over gestures of r_pt × (1 + [the hand is back within 10 cm of its start at the end]) / 2. A
 gesture that points but never retracts counts half its accuracy; one that retracts but never points
 counts nothing. (Retraction is learned late, if at all, in a short training: the half credit still
@@ -68,22 +70,47 @@ def validation_targets(clip_targets: np.ndarray, box_m: float, count: int, seed:
     return picks + rng.uniform(-box_m / 2, box_m / 2, picks.shape)
 
 
-class PolicyValidator:
-    """Scores a runner's current deterministic policy on a fixed set of validation targets."""
+class GestureValidator:
+    """The validation targets of a set of training clips and the score of gestures made for them.
+
+    ``clip_targets`` are the targets the learner was trained for (an AMP policy: its task's clips;
+    MoGlow: every training clip), ``box_m`` the edge of the cube around each that validation targets
+    are drawn from, and ``clips`` the training clips whose fastest wrist sets the peak-speed limit."""
+
+    def __init__(self, clip_targets: np.ndarray, box_m: float, count: int, seed: int, clips):
+        self.targets = validation_targets(np.asarray(clip_targets, dtype=float), box_m, count, seed)
+        self.peak_limit = PEAK_SPEED_LIMIT * clips_peak_speed(clips)
+
+    def score(self, motions) -> dict:
+        """:func:`gesture_scores` of one gesture per validation target (in their order)."""
+        return gesture_scores(motions, self.targets, self.peak_limit)
+
+
+class PolicyValidator(GestureValidator):
+    """Scores a runner's current deterministic policy on its task's validation targets."""
 
     def __init__(self, task_id: str, exp: dict, count: int):
+        from motions.dataset import DEFAULT_DATASET, load_dataset
         from pointing_task import make_vec_env
 
         self.env = make_vec_env(task_id, count, seed=exp["seed"] + 1, **exp["env"])
-        self.targets = validation_targets(self.env.library.targets, self.env.cfg.target_box_m, count,
-                                          seed=exp["seed"] + 1)
-        from motions.dataset import DEFAULT_DATASET, load_dataset
-
         clips = load_dataset(exp["env"].get("dataset") or DEFAULT_DATASET).split("train")
-        self.peak_limit = PEAK_SPEED_LIMIT * clips_peak_speed(clips)
+        super().__init__(self.env.library.targets, self.env.cfg.target_box_m, count, exp["seed"] + 1, clips)
 
     def __call__(self, runner) -> dict:
         from pointing_task.evaluation.policy import rollout_motions
 
-        motions = rollout_motions(runner.get_inference_policy(), self.env, self.targets)
-        return gesture_scores(motions, self.targets, self.peak_limit)
+        return self.score(rollout_motions(runner.get_inference_policy(), self.env, self.targets))
+
+
+class SystemValidator(GestureValidator):
+    """Scores an evaluation system (``generate(targets) -> motions``; MoGlow's sampler) on validation
+    targets around every training clip's target, drawn as for the all-clips AMP task."""
+
+    def __init__(self, train_clips, count: int, seed: int):
+        from pointing_task.config import PointingEnvCfg
+
+        super().__init__([c.target for c in train_clips], PointingEnvCfg().target_box_m, count, seed, train_clips)
+
+    def __call__(self, system) -> dict:
+        return self.score(system.generate(self.targets))

@@ -2,8 +2,9 @@
 
 One ``torch.save`` dict: ``state_dict`` (the flow's weights), ``config`` (:class:`moglow.model.MoGlowConfig`
 fields), ``meta`` (:class:`moglow.data.MoGlowMeta` as JSON types), ``temperature`` (the sampling
-temperature it was trained to be evaluated at), ``step`` and ``val_nll_bits`` (the kept validation
-step and its NLL). Written atomically. (``checkpoint.pt`` beside it is the trainer's resume state.)
+temperature it was trained to be evaluated at), ``step`` (the kept validation step) and
+``test_nll_bits`` (the test windows' NLL at that step, a diagnostic; models from before session 8 say
+``val_nll_bits``). Written atomically. (``checkpoint.pt`` beside it is the trainer's resume state.)
 """
 
 from __future__ import annotations
@@ -23,13 +24,13 @@ CHECKPOINT = "checkpoint.pt"
 
 
 def save_model_file(path: str | os.PathLike, model: MoGlow, meta: MoGlowMeta, temperature: float, step: int,
-                    val_nll_bits: float) -> None:
+                    test_nll_bits: float) -> None:
     """Write a ``moglow.pt`` atomically."""
     from motions.clip import atomic_write_bytes
 
     buf = io.BytesIO()
     torch.save({"state_dict": model.state_dict(), "config": dataclasses.asdict(model.cfg), "meta": meta.to_dict(),
-                "temperature": float(temperature), "step": int(step), "val_nll_bits": float(val_nll_bits)}, buf)
+                "temperature": float(temperature), "step": int(step), "test_nll_bits": float(test_nll_bits)}, buf)
     atomic_write_bytes(Path(path), buf.getvalue())
 
 

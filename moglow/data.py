@@ -37,10 +37,15 @@ class WindowSpec:
     """How clips become training windows (paper: 20 fps, 6 s, 0.5 s step)."""
 
     fps: float = FPS
+    """Frame rate the clips are resampled to."""
     window_s: float = 6.0
+    """Length of a training window."""
     step_s: float = 0.5
+    """Stride between consecutive windows of a clip."""
     lead_pad_s: float = 1.0
+    """Idle (the clip's first pose) prepended to every clip, so that windows see the start from rest."""
     padded_s: float = 8.0
+    """Length every clip is padded to (its last pose after it): (8 − 6) / 0.5 + 1 = 5 windows a clip."""
     tail_s: float = 1.0
     """Idle after the gesture when synthesising."""
 

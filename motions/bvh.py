@@ -79,70 +79,71 @@ class BVH:
         raise KeyError(name)
 
 
-def parse_bvh(text: str, where: str = "BVH") -> BVH:
-    """Parse BVH text; raises :class:`BVHError` saying what is malformed."""
-    tokens = text.split()
-    pos = 0
+class _Tokens:
+    """The whitespace-separated words of a BVH file, read in order; running out is an error."""
 
-    def take() -> str:
-        nonlocal pos
-        if pos >= len(tokens):
-            raise BVHError(f"{where}: unexpected end of file")
-        pos += 1
-        return tokens[pos - 1]
+    def __init__(self, text: str, where: str):
+        self.words, self.pos, self.where = text.split(), 0, where
 
-    def expect(word: str) -> None:
-        got = take()
+    def take(self) -> str:
+        if self.pos >= len(self.words):
+            raise BVHError(f"{self.where}: unexpected end of file")
+        self.pos += 1
+        return self.words[self.pos - 1]
+
+    def expect(self, word: str) -> None:
+        got = self.take()
         if got != word:
-            raise BVHError(f"{where}: expected {word!r}, found {got!r}")
+            raise BVHError(f"{self.where}: expected {word!r}, found {got!r}")
 
-    def floats(n: int) -> np.ndarray:
+    def floats(self, n: int) -> np.ndarray:
         try:
-            return np.array([float(take()) for _ in range(n)])
+            return np.array([float(self.take()) for _ in range(n)])
         except ValueError:
-            raise BVHError(f"{where}: expected {n} numbers near token {pos}") from None
+            raise BVHError(f"{self.where}: expected {n} numbers near token {self.pos}") from None
 
-    expect("HIERARCHY")
-    joints: list[BVHJoint] = []
 
-    def parse_joint(parent: int) -> None:
-        name = take()
-        expect("{")
-        expect("OFFSET")
-        joint = BVHJoint(name, parent, floats(3), [])
-        joints.append(joint)
-        index = len(joints) - 1
-        while True:
-            word = take()
-            if word == "CHANNELS":
-                n = int(take())
-                joint.channels = [take() for _ in range(n)]
-            elif word == "JOINT":
-                parse_joint(index)
-            elif word == "End":
-                expect("Site")
-                expect("{")
-                expect("OFFSET")
-                joint.end_offset = floats(3)
-                expect("}")
-            elif word == "}":
-                return
-            else:
-                raise BVHError(f"{where}: unexpected {word!r} in joint {name!r}")
+def _parse_joint(tok: _Tokens, joints: list, parent: int) -> None:
+    """One joint (after ``ROOT``/``JOINT``) and, recursively, its children, appended to ``joints``."""
+    name = tok.take()
+    tok.expect("{")
+    tok.expect("OFFSET")
+    joint = BVHJoint(name, parent, tok.floats(3), [])
+    joints.append(joint)
+    index = len(joints) - 1
+    while True:
+        word = tok.take()
+        if word == "CHANNELS":
+            n = int(tok.take())
+            joint.channels = [tok.take() for _ in range(n)]
+        elif word == "JOINT":
+            _parse_joint(tok, joints, index)
+        elif word == "End":
+            tok.expect("Site")
+            tok.expect("{")
+            tok.expect("OFFSET")
+            joint.end_offset = tok.floats(3)
+            tok.expect("}")
+        elif word == "}":
+            return
+        else:
+            raise BVHError(f"{tok.where}: unexpected {word!r} in joint {name!r}")
 
-    expect("ROOT")
-    parse_joint(-1)
-    expect("MOTION")
-    expect("Frames:")
+
+def _parse_motion(tok: _Tokens, joints: list) -> tuple[float, np.ndarray]:
+    """(frame time, (frames, channels) values) of the MOTION section, every value checked."""
+    where = tok.where
+    tok.expect("MOTION")
+    tok.expect("Frames:")
     try:
-        num_frames = int(take())
-        expect("Frame")
-        expect("Time:")
-        frame_time = float(take())
+        num_frames = int(tok.take())
+        tok.expect("Frame")
+        tok.expect("Time:")
+        frame_time = float(tok.take())
     except ValueError:
         raise BVHError(f"{where}: MOTION needs 'Frames: N' and 'Frame Time: SECONDS'") from None
     width = sum(len(j.channels) for j in joints)
-    values = tokens[pos:]
+    values = tok.words[tok.pos:]
     if len(values) != num_frames * width:
         raise BVHError(f"{where}: MOTION has {len(values)} numbers, expected Frames {num_frames} × "
                        f"{width} channels = {num_frames * width}")
@@ -163,6 +164,17 @@ def parse_bvh(text: str, where: str = "BVH") -> BVH:
         frame, channel = np.argwhere(~finite | (np.abs(np.where(finite, motion, 0.0)) > MAX_BVH_VALUE))[0]
         raise BVHError(f"{where}: MOTION frame {frame}, channel {channel}: {motion[frame, channel]!r} is not a finite "
                        f"value within ±{MAX_BVH_VALUE:g} (file units or degrees)")
+    return frame_time, motion
+
+
+def parse_bvh(text: str, where: str = "BVH") -> BVH:
+    """Parse BVH text; raises :class:`BVHError` saying what is malformed."""
+    tok = _Tokens(text, where)
+    tok.expect("HIERARCHY")
+    joints: list[BVHJoint] = []
+    tok.expect("ROOT")
+    _parse_joint(tok, joints, -1)
+    frame_time, motion = _parse_motion(tok, joints)
     return BVH(joints, frame_time, motion)
 
 

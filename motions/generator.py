@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -206,7 +207,6 @@ class PointingGenerator:
     def make_clip(self, target: np.ndarray, hand: str, facts: dict, rng: np.random.Generator) -> Clip:
         """Generate one clip pointing at ``target`` with ``hand``, drawing its details from ``rng``."""
         c = self.config
-        dominant = hand == c.dominant_hand
         reach = rng.uniform(*c.reach_m)
         forearm_weight = c.forearm_weight * math.exp(rng.normal(0.0, c.forearm_weight_jitter))
         eye = self._rest_eye
@@ -214,8 +214,18 @@ class PointingGenerator:
         aim_point = eye + aim_dir * np.linalg.norm(target - eye)
         pose = self.ik.solve(aim_point, hand, self._posture_for(target), reach=reach,
                              forearm_weight=forearm_weight, max_iterations=self.ik_iterations)
-
         travel = self._wrist_travel(pose.qpos, hand)
+        timing = self._draw_timing(travel, hand == c.dominant_hand, rng)
+        q = self._animate(pose.qpos, hand, timing)
+        params = {"target_facts": facts, "reach_m": reach, "forearm_weight": forearm_weight,
+                  "aim_point": aim_point.tolist(), "wrist_travel_m": travel,
+                  "ik": {"fingertip_error_m": pose.fingertip_error, "iterations": pose.iterations}}
+        return self._to_clip(q, target, hand, timing, params)
+
+    def _draw_timing(self, travel: float, dominant: bool, rng: np.random.Generator) -> SimpleNamespace:
+        """The gesture's durations, lags, idle sway and hold drift (drawn in this order), and the
+        onset times they give (seconds)."""
+        c = self.config
         t_pre = rng.uniform(*c.neutral_pre_s)
         v_raise = rng.uniform(*c.raise_peak_speed_mps) * (c.dominant_speedup if dominant else 1.0)
         t_raise = float(np.clip(1.875 * travel / v_raise, *c.raise_s))
@@ -224,56 +234,60 @@ class PointingGenerator:
         t_post = rng.uniform(*c.neutral_post_s)
         gaze_lead = rng.uniform(*c.gaze_lead_s)
         lag_elbow, lag_wrist = rng.uniform(*c.distal_lag_s, size=2)
-        gaze_return_delay = rng.uniform(0.0, 0.2)
-        sway_amp = np.radians(rng.uniform(*c.sway_deg, size=3))
-        sway_period = rng.uniform(*c.sway_period_s, size=3)
-        sway_phase = rng.uniform(0.0, 2.0 * math.pi, size=3)
-        drift_amp = np.radians(rng.uniform(*c.hold_drift_deg, size=2))
-        drift_period = rng.uniform(1.0, 2.5, size=2)
-        drift_phase = rng.uniform(0.0, 2.0 * math.pi, size=2)
+        k = SimpleNamespace(
+            t_pre=t_pre, t_raise=t_raise, t_hold=t_hold, t_retract=t_retract, t_post=t_post, gaze_lead=gaze_lead,
+            lag_elbow=lag_elbow, lag_wrist=lag_wrist, gaze_return_delay=rng.uniform(0.0, 0.2),
+            sway_amp=np.radians(rng.uniform(*c.sway_deg, size=3)), sway_period=rng.uniform(*c.sway_period_s, size=3),
+            sway_phase=rng.uniform(0.0, 2.0 * math.pi, size=3),
+            drift_amp=np.radians(rng.uniform(*c.hold_drift_deg, size=2)), drift_period=rng.uniform(1.0, 2.5, size=2),
+            drift_phase=rng.uniform(0.0, 2.0 * math.pi, size=2))
+        k.gaze_start = t_pre
+        k.arm_start = t_pre + gaze_lead
+        k.hold_start = k.arm_start + lag_elbow + lag_wrist + t_raise
+        k.retract_start = k.hold_start + t_hold
+        k.end = k.retract_start + lag_elbow + lag_wrist + t_retract
+        k.num_frames = int(round((k.end + t_post) * c.fps)) + 1
+        return k
 
-        gaze_start = t_pre
-        arm_start = t_pre + gaze_lead
-        hold_start = arm_start + lag_elbow + lag_wrist + t_raise
-        retract_start = hold_start + t_hold
-        end = retract_start + lag_elbow + lag_wrist + t_retract
-        total = end + t_post
-        fps = c.fps
-        num_frames = int(round(total * fps)) + 1
-        t = np.arange(num_frames) / fps
-
-        # Onset times (raise, retract) and durations per joint group: gaze leads, then trunk and
-        # shoulder, then elbow, then wrist.
+    def _animate(self, pointing_qpos: np.ndarray, hand: str, k: SimpleNamespace) -> np.ndarray:
+        """(frames, hinges) joint angles: rest → pointing pose → rest by minimum jerk per joint group
+        (gaze leads, then trunk and shoulder, then elbow, then wrist), with hold drift and idle sway."""
+        t = np.arange(k.num_frames) / self.config.fps
         n = self.names
         groups = {
-            "gaze": ([n.index(f"neck_{a}") for a in "xyz"], gaze_start, 0.6 * t_raise,
-                     retract_start + gaze_return_delay, 0.8 * t_retract),
-            "trunk": ([n.index(f"abdomen_{a}") for a in "xyz"], arm_start, t_raise, retract_start, t_retract),
-            "shoulder": ([n.index(f"{hand}_shoulder_{a}") for a in "xyz"], arm_start, t_raise,
-                         retract_start, t_retract),
-            "elbow": ([n.index(f"{hand}_elbow")], arm_start + lag_elbow, t_raise,
-                      retract_start + lag_elbow, t_retract),
-            "wrist": ([n.index(f"{hand}_wrist_{a}") for a in "xy"], arm_start + lag_elbow + lag_wrist, t_raise,
-                      retract_start + lag_elbow + lag_wrist, t_retract),
+            "gaze": ([n.index(f"neck_{a}") for a in "xyz"], k.gaze_start, 0.6 * k.t_raise,
+                     k.retract_start + k.gaze_return_delay, 0.8 * k.t_retract),
+            "trunk": ([n.index(f"abdomen_{a}") for a in "xyz"], k.arm_start, k.t_raise, k.retract_start, k.t_retract),
+            "shoulder": ([n.index(f"{hand}_shoulder_{a}") for a in "xyz"], k.arm_start, k.t_raise,
+                         k.retract_start, k.t_retract),
+            "elbow": ([n.index(f"{hand}_elbow")], k.arm_start + k.lag_elbow, k.t_raise,
+                      k.retract_start + k.lag_elbow, k.t_retract),
+            "wrist": ([n.index(f"{hand}_wrist_{a}") for a in "xy"], k.arm_start + k.lag_elbow + k.lag_wrist,
+                      k.t_raise, k.retract_start + k.lag_elbow + k.lag_wrist, k.t_retract),
         }
-        q = np.tile(self.neutral, (num_frames, 1))
-        delta = pose.qpos - self.neutral
+        q = np.tile(self.neutral, (k.num_frames, 1))
+        delta = pointing_qpos - self.neutral
         for cols, raise_at, raise_T, retract_at, retract_T in groups.values():
             s = minimum_jerk((t - raise_at) / raise_T) - minimum_jerk((t - retract_at) / retract_T)
             q[:, cols] += s[:, None] * delta[cols]
 
         # Slow drift of the pointing arm, faded in and out with the hold.
-        hold_window = minimum_jerk((t - hold_start) / 0.3) - minimum_jerk((t - retract_start) / 0.3)
-        for k, axis in enumerate("yx"):
+        hold_window = minimum_jerk((t - k.hold_start) / 0.3) - minimum_jerk((t - k.retract_start) / 0.3)
+        for i, axis in enumerate("yx"):
             col = n.index(f"{hand}_shoulder_{axis}")
-            q[:, col] += hold_window * drift_amp[k] * np.sin(2 * math.pi * t / drift_period[k] + drift_phase[k])
+            q[:, col] += hold_window * k.drift_amp[i] * np.sin(2 * math.pi * t / k.drift_period[i] + k.drift_phase[i])
         # Idle sway: trunk roll and pitch, and the resting arm's flexion, throughout.
         other = "left" if hand == "right" else "right"
-        for k, name in enumerate(("abdomen_x", "abdomen_y", f"{other}_shoulder_y")):
-            q[:, n.index(name)] += sway_amp[k] * np.sin(2 * math.pi * t / sway_period[k] + sway_phase[k])
-
+        for i, name in enumerate(("abdomen_x", "abdomen_y", f"{other}_shoulder_y")):
+            q[:, n.index(name)] += k.sway_amp[i] * np.sin(2 * math.pi * t / k.sway_period[i] + k.sway_phase[i])
         lo, hi = self.ik.model.jnt_range.T
-        q = np.clip(q, lo, hi)
+        return np.clip(q, lo, hi)
+
+    def _to_clip(self, q: np.ndarray, target: np.ndarray, hand: str, k: SimpleNamespace, drawn: dict) -> Clip:
+        """The clip of joint angles ``q``: full-body qpos at the stored precision, keypoints by forward
+        kinematics, phase bounds, and the parameters that made it (``drawn`` and the timing)."""
+        c = self.config
+        fps, num_frames = c.fps, k.num_frames
         qpos = np.tile(self._full_rest, (num_frames, 1))
         qpos[:, self._full_cols] = q
         qpos = qpos.astype(np.float32).astype(np.float64)  # the stored precision
@@ -281,7 +295,7 @@ class PointingGenerator:
         keypoints = fk.keypoints(qpos)
 
         frame = lambda seconds: int(min(round(seconds * fps), num_frames - 1))  # noqa: E731
-        phase_bounds = np.array([frame(arm_start), frame(hold_start), frame(retract_start), frame(end)])
+        phase_bounds = np.array([frame(k.arm_start), frame(k.hold_start), frame(k.retract_start), frame(k.end)])
         names_kp = fk.keypoint_names
         elbow = keypoints[:, names_kp.index(f"{hand}_elbow")]
         wrist = keypoints[:, names_kp.index(f"{hand}_wrist")]
@@ -293,15 +307,15 @@ class PointingGenerator:
         params = {
             "generator": GENERATOR_VERSION,
             "config": jsonable(dataclasses.asdict(c)),
-            "target_facts": facts,
-            "reach_m": reach,
-            "forearm_weight": forearm_weight,
-            "aim_point": aim_point.tolist(),
-            "wrist_travel_m": travel,
-            "durations_s": {"neutral_pre": t_pre, "raise": t_raise, "hold": t_hold, "retract": t_retract,
-                            "neutral_post": t_post},
-            "lags_s": {"gaze_lead": gaze_lead, "elbow": lag_elbow, "wrist": lag_wrist},
-            "ik": {"fingertip_error_m": pose.fingertip_error, "iterations": pose.iterations},
+            "target_facts": drawn["target_facts"],
+            "reach_m": drawn["reach_m"],
+            "forearm_weight": drawn["forearm_weight"],
+            "aim_point": drawn["aim_point"],
+            "wrist_travel_m": drawn["wrist_travel_m"],
+            "durations_s": {"neutral_pre": k.t_pre, "raise": k.t_raise, "hold": k.t_hold, "retract": k.t_retract,
+                            "neutral_post": k.t_post},
+            "lags_s": {"gaze_lead": k.gaze_lead, "elbow": k.lag_elbow, "wrist": k.lag_wrist},
+            "ik": drawn["ik"],
             "alignment_angle_deg": float(np.degrees(angle_between(target - wrist[mid_hold],
                                                                   wrist[mid_hold] - elbow[mid_hold]))),
             "eye_line_angle_deg": float(np.degrees(angle_between(tip[mid_hold] - eyes[mid_hold],

@@ -108,6 +108,14 @@ class PointingVecEnv(VecEnv):
         self.step_dt = cfg.step_dt
         self._rng = np.random.default_rng(cfg.seed)
 
+        train = self._init_clips(cfg)
+        bodies, names = self._init_model(cfg, train)
+        self._init_layout(cfg, bodies, names)
+        self._init_buffers()
+        self.reset()
+
+    def _init_clips(self, cfg: PointingEnvCfg) -> list:
+        """The task's clips, its hand switch, and the goal's clocks per clip; returns the training split."""
         train = _training_clips(str(Path(cfg.dataset).resolve()), _manifest_mtime(cfg.dataset))
         if cfg.cluster is None:
             indices = np.arange(len(train))
@@ -131,7 +139,11 @@ class PointingVecEnv(VecEnv):
                                      for c in self.library.clips], dtype=np.float64)
         self._clip_right = np.array([h == "right" for h in self.library.hands])
         self._hand_sign = np.where(self._clip_right, 1.0, -1.0)
+        return train
 
+    def _init_model(self, cfg: PointingEnvCfg, train: list) -> tuple:
+        """The MuJoCo model, its batch and bound arrays, and the joint, actuator and site indices;
+        returns (body names, hinge names)."""
         self.model = build_model(cfg.embodiment)
         m = self.model
         self.num_actions = m.nu
@@ -157,7 +169,11 @@ class PointingVecEnv(VecEnv):
         self._wrist = np.array([site("left_wrist"), site("right_wrist")])
         self._key_sites = np.array([site(n) for n in KEY_KEYPOINTS[cfg.embodiment]])
         self._pelvis_rest = m.body_pos[self._root_body].copy()
+        return bodies, names
 
+    def _init_layout(self, cfg: PointingEnvCfg, bodies, names) -> None:
+        """Observation and AMP feature sizes, and the episode length."""
+        m = self.model
         layout = observation_layout(len(bodies), len(names), cfg.hand_input, cfg.phase_input, cfg.aim_input)
         self.observation_layout = layout
         """(term, size) of the policy group, in order."""
@@ -170,6 +186,9 @@ class PointingVecEnv(VecEnv):
         durations = self.library.clip_duration
         self.max_episode_length = int(math.ceil((durations.max() + cfg.episode_margin_s) / self.step_dt))
 
+    def _init_buffers(self) -> None:
+        """Per-env state and output buffers."""
+        m = self.model
         n = self.num_envs
         self.episode_length_buf = self._episode_buf_ref = torch.zeros(n, dtype=torch.long, device=self.device)
         self._steps = np.zeros(n, dtype=np.int64)
@@ -189,7 +208,6 @@ class PointingVecEnv(VecEnv):
         self._out = {k: np.zeros(n, dtype=np.float64) for k in ("goal", "angle_deg")}
         self._out.update({k: np.zeros(n, dtype=bool) for k in ("active", "blown", "fallen", "terminated", "truncated")})
         self._counts = {"blowups": 0, "falls": 0}
-        self.reset()
 
     # ------------------------------------------------------------------ resets
 

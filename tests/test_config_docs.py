@@ -11,10 +11,14 @@ def test_the_config_reference_page_matches_the_code():
 
 
 def test_every_config_field_is_documented():
+    from experiments.moglow_config import KEY_DOCS, MOGLOW_DEFAULTS
+    from moglow.data import WindowSpec
+    from moglow.model import MoGlowConfig
     from pointing_task.config import PointingEnvCfg
     from rsl_amp import AMPConfig
 
-    for cls in (PointingEnvCfg, AMPConfig):
+    assert set(KEY_DOCS) == set(MOGLOW_DEFAULTS)
+    for cls in (PointingEnvCfg, AMPConfig, MoGlowConfig, WindowSpec):
         docs = field_docs(cls)
         missing = [f for f in cls.__dataclass_fields__ if f not in docs and f != "amp_dim"]
         assert not missing, (cls.__name__, missing)

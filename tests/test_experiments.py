@@ -39,9 +39,16 @@ BAD_YAML = [  # (experiment text, what the error must name)
     ("name: x\nnum_env: 4\n", "'num_env'"),
     ("name: x\nalgorithm:\n  learning_rat: 0.1\n", "algorithm.'learning_rat'"),
     ("name: x\nalgorithm:\n  amp_cfg:\n    grad_penalt: 1\n", "grad_penalt"),
-    ("name: x\nmodel: moglow\nmoglow:\n  flow_step: 4\n", "moglow.'flow_step'"),
+    ("name: x\nmodel: moglow\nmoglow:\n  flow_step: 4\n", "moglow.flow_step: unknown key"),
     ("name: x\nmodel: moglow\nstep: 4\n", "'step'"),
-    ("name: x\nmodel: moglow\nsteps: 0\n", "steps must be a positive integer"),
+    ("name: x\nmodel: moglow\nsteps: 0\n", "steps: input should be greater than 0"),
+    ("name: x\nmodel: moglow\nlearning_rate: fast\n", "learning_rate: input should be a valid number"),
+    ("name: x\nmodel: moglow\nlearning_rate: 1e-3\n", "write 2.0e-5"),
+    ("name: x\nmodel: moglow\nmoglow:\n  hidden: 12.5\n", "moglow.hidden: input should be a valid integer"),
+    ("name: x\nmodel: moglow\nwindows:\n  fps: twenty\n", "windows.fps: input should be a valid number"),
+    ("name: x\nmodel: moglow\npatience: true\n", "patience: input should be a valid integer"),
+    ("name: x\nmodel: moglow\nselect_by: val_nll\n", "unknown key 'select_by'.*every learner"),
+    ("name: ../x\nmodel: moglow\n", "name: must be a plain folder name"),
     ("name: x\nmodel: moglw\n", "model must be"),
 ]
 
@@ -50,8 +57,9 @@ BAD_YAML = [  # (experiment text, what the error must name)
 def test_a_bad_yaml_key_fails_naming_it(tmp_path, text, names):
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)
-    with pytest.raises(ValueError, match=names.replace("(", r"\(")):
+    with pytest.raises(ValueError, match=names.replace("(", r"\(")) as e:
         load_experiment(bad)
+    assert "\n" not in str(e.value)  # one line
 
 
 def test_extends_merges_a_base_recipe_key_by_key(tmp_path):

@@ -163,7 +163,7 @@ def test_training_cli_resume_and_system(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     run = tmp_path / "moglow"
     facts = json.loads((run / "train.json").read_text())
-    assert facts["steps"] == 6 and np.isfinite(facts["best_val_nll_bits"]) and (run / "moglow.pt").exists()
+    assert facts["steps"] == 6 and np.isfinite(facts["kept"]["test_nll_bits"]) and facts["kept"]["step"] == facts["best_step"] and (run / "moglow.pt").exists()
     r = train(9, "--resume", str(run))
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads((run / "train.json").read_text())["steps"] == 9  # continued from step 6

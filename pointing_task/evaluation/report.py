@@ -200,7 +200,7 @@ def _discriminator_cell(facts: list[dict]) -> str:
     return f"{span('amp_acc_policy')} / {span('amp_acc_expert')}"
 
 
-def _motion_quality_page(pdf, metrics: dict, systems: list[str]) -> None:
+def _motion_quality_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
     """The motion-quality table: each measure over the grid's gestures, beside GT-NN's and the clips'."""
     clips = metrics.get("clips_motion_quality")
     quality = {n: metrics["systems"][n].get("motion_quality") for n in systems}
@@ -238,161 +238,194 @@ def _fraction(value: float | None) -> str:
     return "–" if value is None else f"{value:.2f}"
 
 
+def _summary_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The first page: every system's headline numbers beside the paper's."""
+    paper = metrics["paper"]
+    ds = metrics["dataset"]
+    rows = []
+    for name in systems:
+        s = metrics["systems"][name]
+        ref = s["referential"]
+        rows.append([name, f"{s['grid']['mean_r_pt']:.3f}", f"{s['grid']['mean_angle_deg']:.1f}",
+                     f"{s['grid']['held_fraction']:.2f}", _fraction(s["grid"].get("retracted_fraction")),
+                     f"{s['kde_correlation']['spearman_r']:+.3f}",
+                     f"{ref['across/forearm']['mean']:.2f}", f"{ref['side_by_side/forearm']['mean']:.2f}",
+                     f"{s['naturalness']['frechet_distance']:.3f}", f"{s['naturalness']['speed_profile_r']:.2f}",
+                     str(paper["grid_mean_accuracy"].get(name, "–"))])
+    _table_page(pdf, "pointing-amp evaluation report",
+                ["system", "grid r_pt", "angle °", "held", "back", "Spearman", "ref. across", "ref. side",
+                 "Fréchet", "speed r", "paper r_pt"], rows,
+                f"Data: {ds['source']} ({ds['num_train']} training, {ds['num_test']} test clips). {ds['note']}\n"
+                f"Grid: {metrics['grid']['points']} points. KDE bandwidth (m): "
+                + ", ".join(f"{k} {v:.3f}" for k, v in metrics["kde_bandwidth_m"].items())
+                + " (paper: lateral {:.2f}, height {:.2f}, depth {:.2f}).".format(*paper["kde_bandwidth_m"])
+                + "\nheld: a still frame exists; back: the pointing wrist ends within "
+                f"{RETRACTED_M * 100:.0f} cm of its start (retracted, as in every clip)."
+                + f"\nReferential: {metrics['referential']['targets']} targets "
+                f"× {metrics['referential']['observers']} simulated observers, forearm ray. The paper's numbers "
+                "come from motion capture we do not have: they are reference points, not results on this data.")
+
+
+def _training_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """How each physics system was made: iterations, kept iterations, samples, discriminator, time."""
+    rows = []
+    for name in systems:
+        pol = metrics["systems"][name].get("about", {}).get("policies")
+        if pol:
+            facts = list(pol.values())
+            commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
+            rows.append([name, str(len(facts)), *_training_cells(facts),
+                         f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}",
+                         commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
+    if rows:
+        _table_page(pdf, "Trained policies (how each physics system was made)",
+                    ["system", "policies", "iterations", "kept", "samples", "D acc pol / exp", "train min",
+                     "commit"], rows,
+                    "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
+                    "kept: the iteration (MoGlow: step) each policy keeps, its best validation (a range over "
+                    "more than three policies). samples: env steps (AMP) or 6 s training windows drawn (MoGlow). "
+                    "D acc: the discriminator's accuracy on policy / expert pairs around the kept iteration "
+                    "(healthy: well below 1; a saturated one gives a flat style reward). "
+                    "Wall-clock on the machine that trained them; commit: the first of the commits recorded (+ how many "
+                    "more); see train.json beside each policy.")
+
+
+def _accuracy_box_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The distribution of r_pt over the grid per system, the paper's means as stars."""
+    paper = metrics["paper"]
+    fig, ax = plt.subplots(figsize=(8.27, 5.5))
+    ax.boxplot([grids[n]["r_pt"] for n in systems], tick_labels=systems, showfliers=True)
+    ax.tick_params(axis="x", labelrotation=25)
+    for i, n in enumerate(systems, start=1):
+        if n in paper["grid_mean_accuracy"]:
+            ax.plot(i, paper["grid_mean_accuracy"][n], "r*", ms=12, label="paper mean" if i == 1 else None)
+    ax.axhline((np.e - 1) / np.e, color="grey", ls=":", lw=1)
+    ax.set_ylabel("pointing accuracy r_pt (max (e−1)/e)")
+    ax.set_title(f"Accuracy over the {metrics['grid']['points']}-point grid")
+    fig.tight_layout()
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def _targets_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The training and test targets among the grid points, in 3-D."""
+    train = pd.read_csv(folder / "train_targets.csv")
+    test = pd.read_csv(folder / "test_targets.csv")
+    fig = plt.figure(figsize=(8.27, 7))
+    ax = fig.add_subplot(projection="3d")
+    g = grids[systems[0]]
+    ax.scatter(g.x, g.y, g.z, s=1, c="lightgrey", label="grid")
+    ax.scatter(train.x, train.y, train.z, c="tab:blue", s=12, label="train targets")
+    ax.scatter(test.x, test.y, test.z, c="tab:red", s=16, label="test targets")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.legend()
+    ax.set_title("Targets: training (blue), test (red), grid (grey)")
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def _density_maps_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """KDE density and each system's r_pt over the grid, averaged over y, on one colour scale."""
+    g = grids[systems[0]]
+    fig, axes = plt.subplots(len(systems) + 1, 1, figsize=A4)
+    axes = np.atleast_1d(axes)
+    panels = [("KDE density", "density", g)] + [(f"{n} r_pt", "r_pt", grids[n]) for n in systems]
+    means = [_xz_means(frame, column) for _, column, frame in panels]
+    r_low = min(np.nanmin(m[0]) for m in means[1:])  # one colour scale for every system's accuracy
+    for ax, (label, column, _), (mean, xe, ze) in zip(axes, panels, means):
+        scale = {} if column == "density" else {"vmin": r_low, "vmax": (np.e - 1) / np.e}
+        im = ax.imshow(mean.T, origin="lower", aspect="auto", cmap="coolwarm",
+                       extent=[xe[0], xe[-1], ze[0], ze[-1]], **scale)
+        fig.colorbar(im, ax=ax)
+        ax.set_title(f"{label}, averaged over y", fontsize=9)
+        ax.set_xlabel("x (m)", fontsize=8)
+        ax.set_ylabel("z (m)", fontsize=8)
+    fig.tight_layout()
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def _spearman_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The Spearman correlation of accuracy with training-target density, beside the paper's."""
+    paper = metrics["paper"]
+    rows = []
+    for name in systems:
+        c = metrics["systems"][name]["kde_correlation"]
+        p = paper["spearman_kde"].get(name)
+        rows.append([name, f"{c['spearman_r']:+.3f}", f"{c['p_value']:.2g}", str(c["n"]),
+                     f"{p[0]:+.3f}" if p else "–", p[1] if p else "–"])
+    for name, p in paper["spearman_kde"].items():
+        if name not in systems:
+            rows.append([f"{name} (paper only)", "–", "–", "–", f"{p[0]:+.3f}", p[1]])
+    _table_page(pdf, "Correlation of accuracy with training-target density (Spearman)",
+                ["system", "Spearman r", "p", "n", "paper r", "paper p"], rows,
+                "scipy gaussian_kde (Scott's rule) on the training targets, evaluated at the grid points; "
+                "Spearman rank correlation with each point's r_pt.")
+
+
+def _referential_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The referential game's accuracy per system and ray, beside the paper's VR study."""
+    paper = metrics["paper"]
+    rows = []
+    for name in systems:
+        ref = metrics["systems"][name]["referential"]
+        vr = paper["referential_vr"].get(name)
+        for ray in metrics["referential"]["rays"]:
+            a, b = ref[f"across/{ray}"], ref[f"side_by_side/{ray}"]
+            rows.append([name, ray, f"{a['mean']:.2f} ± {a['sd']:.2f}", f"{b['mean']:.2f} ± {b['sd']:.2f}",
+                         f"{vr[0][0]:.2f} ± {vr[0][1]:.2f}" if vr else "–",
+                         f"{vr[1][0]:.2f} ± {vr[1][1]:.2f}" if vr else "–"])
+    _table_page(pdf, "Referential game: accuracy (mean ± sd over trials)",
+                ["system", "ray", "across", "side-by-side", "paper VR across", "paper VR side"], rows,
+                "Simulated observers (see pointing_task/evaluation/referential.py) pick the ball closest to the "
+                "perceived ray at the pointing frame; chance is 1/3. The paper's column is its 39 VR participants.")
+
+
+def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The clips' accuracy and speed over the gesture, and each system's mean wrist speed."""
+    prof = pd.read_csv(folder / "profiles.csv")
+    dprof = pd.read_csv(folder / "dataset_profiles.csv")
+    fig, axes = plt.subplots(2, 1, figsize=A4)
+    u = np.linspace(0, 1, len(dprof))
+    for col in [c for c in dprof.columns if c.startswith("accuracy_")]:
+        axes[0].plot(u, dprof[col], label=col.split("_", 1)[1])
+    axes[0].set_title("Training clips: normalised accuracy over the gesture")
+    axes[0].legend()
+    for col in [c for c in dprof.columns if c.startswith("speed_")]:
+        axes[0].plot(u, dprof[col] / dprof[col].max(), ls="--", label=f"speed (norm.) {col.split('_', 1)[1]}")
+    v = np.linspace(0, 1, len(prof))
+    for col in prof.columns:
+        q = metrics["systems"].get(col, {}).get("motion_quality")
+        label = col if q is None else (f"{col}: peak p95 {q['peak_wrist_speed_mps']['p95']:.1f} m/s, accel "
+                                       f"{q['wrist_accel_rms_mps2']['median']:.1f} m/s², >5 Hz "
+                                       f"{q['high_frequency_power']['mean']:.0%}")
+        axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label)
+    axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
+    axes[1].set_xlabel("normalised time")
+    axes[1].set_ylabel("m/s")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+REPORT_PAGES = (_summary_page, _training_page, _accuracy_box_page, _targets_page, _density_maps_page,
+                _spearman_page, _referential_page, _motion_quality_page, _speed_profile_page)
+"""The evaluation's pages, in order (each ``page(pdf, folder, metrics, grids, systems)``)."""
+
+
 def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | os.PathLike | None = None,
                  study: str | os.PathLike | None = None) -> Path:
     """Write the report PDF (atomically) from an evaluation folder (and a study analysis); return its path."""
     folder, out = Path(folder), Path(out)
     metrics, grids = _load(folder)
     systems = list(metrics["systems"])
-    paper = metrics["paper"]
     buf = io.BytesIO()
     with PdfPages(buf) as pdf:
-        ds = metrics["dataset"]
-        rows = []
-        for name in systems:
-            s = metrics["systems"][name]
-            ref = s["referential"]
-            rows.append([name, f"{s['grid']['mean_r_pt']:.3f}", f"{s['grid']['mean_angle_deg']:.1f}",
-                         f"{s['grid']['held_fraction']:.2f}", _fraction(s["grid"].get("retracted_fraction")),
-                         f"{s['kde_correlation']['spearman_r']:+.3f}",
-                         f"{ref['across/forearm']['mean']:.2f}", f"{ref['side_by_side/forearm']['mean']:.2f}",
-                         f"{s['naturalness']['frechet_distance']:.3f}", f"{s['naturalness']['speed_profile_r']:.2f}",
-                         str(paper["grid_mean_accuracy"].get(name, "–"))])
-        _table_page(pdf, "pointing-amp evaluation report",
-                    ["system", "grid r_pt", "angle °", "held", "back", "Spearman", "ref. across", "ref. side",
-                     "Fréchet", "speed r", "paper r_pt"], rows,
-                    f"Data: {ds['source']} ({ds['num_train']} training, {ds['num_test']} test clips). {ds['note']}\n"
-                    f"Grid: {metrics['grid']['points']} points. KDE bandwidth (m): "
-                    + ", ".join(f"{k} {v:.3f}" for k, v in metrics["kde_bandwidth_m"].items())
-                    + " (paper: lateral {:.2f}, height {:.2f}, depth {:.2f}).".format(*paper["kde_bandwidth_m"])
-                    + "\nheld: a still frame exists; back: the pointing wrist ends within "
-                    f"{RETRACTED_M * 100:.0f} cm of its start (retracted, as in every clip)."
-                    + f"\nReferential: {metrics['referential']['targets']} targets "
-                    f"× {metrics['referential']['observers']} simulated observers, forearm ray. The paper's numbers "
-                    "come from motion capture we do not have: they are reference points, not results on this data.")
-
-        rows = []
-        for name in systems:
-            pol = metrics["systems"][name].get("about", {}).get("policies")
-            if pol:
-                facts = list(pol.values())
-                commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
-                rows.append([name, str(len(facts)), *_training_cells(facts),
-                             f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}",
-                             commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
-        if rows:
-            _table_page(pdf, "Trained policies (how each physics system was made)",
-                        ["system", "policies", "iterations", "kept", "samples", "D acc pol / exp", "train min",
-                         "commit"], rows,
-                        "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
-                        "kept: the iteration (MoGlow: step) each policy keeps, its best validation (a range over "
-                        "more than three policies). samples: env steps (AMP) or 6 s training windows drawn (MoGlow). "
-                        "D acc: the discriminator's accuracy on policy / expert pairs around the kept iteration "
-                        "(healthy: well below 1; a saturated one gives a flat style reward). "
-                        "Wall-clock on the machine that trained them; commit: the first of the commits recorded (+ how many "
-                        "more); see train.json beside each policy.")
-
-        fig, ax = plt.subplots(figsize=(8.27, 5.5))
-        ax.boxplot([grids[n]["r_pt"] for n in systems], tick_labels=systems, showfliers=True)
-        ax.tick_params(axis="x", labelrotation=25)
-        for i, n in enumerate(systems, start=1):
-            if n in paper["grid_mean_accuracy"]:
-                ax.plot(i, paper["grid_mean_accuracy"][n], "r*", ms=12, label="paper mean" if i == 1 else None)
-        ax.axhline((np.e - 1) / np.e, color="grey", ls=":", lw=1)
-        ax.set_ylabel("pointing accuracy r_pt (max (e−1)/e)")
-        ax.set_title(f"Accuracy over the {metrics['grid']['points']}-point grid")
-        fig.tight_layout()
-        pdf.savefig(fig)
-        plt.close(fig)
-
-        train = pd.read_csv(folder / "train_targets.csv")
-        test = pd.read_csv(folder / "test_targets.csv")
-        fig = plt.figure(figsize=(8.27, 7))
-        ax = fig.add_subplot(projection="3d")
-        g = grids[systems[0]]
-        ax.scatter(g.x, g.y, g.z, s=1, c="lightgrey", label="grid")
-        ax.scatter(train.x, train.y, train.z, c="tab:blue", s=12, label="train targets")
-        ax.scatter(test.x, test.y, test.z, c="tab:red", s=16, label="test targets")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_zlabel("z (m)")
-        ax.legend()
-        ax.set_title("Targets: training (blue), test (red), grid (grey)")
-        pdf.savefig(fig)
-        plt.close(fig)
-
-        fig, axes = plt.subplots(len(systems) + 1, 1, figsize=A4)
-        axes = np.atleast_1d(axes)
-        panels = [("KDE density", "density", g)] + [(f"{n} r_pt", "r_pt", grids[n]) for n in systems]
-        means = [_xz_means(frame, column) for _, column, frame in panels]
-        r_low = min(np.nanmin(m[0]) for m in means[1:])  # one colour scale for every system's accuracy
-        for ax, (label, column, _), (mean, xe, ze) in zip(axes, panels, means):
-            scale = {} if column == "density" else {"vmin": r_low, "vmax": (np.e - 1) / np.e}
-            im = ax.imshow(mean.T, origin="lower", aspect="auto", cmap="coolwarm",
-                           extent=[xe[0], xe[-1], ze[0], ze[-1]], **scale)
-            fig.colorbar(im, ax=ax)
-            ax.set_title(f"{label}, averaged over y", fontsize=9)
-            ax.set_xlabel("x (m)", fontsize=8)
-            ax.set_ylabel("z (m)", fontsize=8)
-        fig.tight_layout()
-        pdf.savefig(fig)
-        plt.close(fig)
-
-        rows = []
-        for name in systems:
-            c = metrics["systems"][name]["kde_correlation"]
-            p = paper["spearman_kde"].get(name)
-            rows.append([name, f"{c['spearman_r']:+.3f}", f"{c['p_value']:.2g}", str(c["n"]),
-                         f"{p[0]:+.3f}" if p else "–", p[1] if p else "–"])
-        for name, p in paper["spearman_kde"].items():
-            if name not in systems:
-                rows.append([f"{name} (paper only)", "–", "–", "–", f"{p[0]:+.3f}", p[1]])
-        _table_page(pdf, "Correlation of accuracy with training-target density (Spearman)",
-                    ["system", "Spearman r", "p", "n", "paper r", "paper p"], rows,
-                    "scipy gaussian_kde (Scott's rule) on the training targets, evaluated at the grid points; "
-                    "Spearman rank correlation with each point's r_pt.")
-
-        rows = []
-        for name in systems:
-            ref = metrics["systems"][name]["referential"]
-            vr = paper["referential_vr"].get(name)
-            for ray in metrics["referential"]["rays"]:
-                a, b = ref[f"across/{ray}"], ref[f"side_by_side/{ray}"]
-                rows.append([name, ray, f"{a['mean']:.2f} ± {a['sd']:.2f}", f"{b['mean']:.2f} ± {b['sd']:.2f}",
-                             f"{vr[0][0]:.2f} ± {vr[0][1]:.2f}" if vr else "–",
-                             f"{vr[1][0]:.2f} ± {vr[1][1]:.2f}" if vr else "–"])
-        _table_page(pdf, "Referential game: accuracy (mean ± sd over trials)",
-                    ["system", "ray", "across", "side-by-side", "paper VR across", "paper VR side"], rows,
-                    "Simulated observers (see pointing_task/evaluation/referential.py) pick the ball closest to the "
-                    "perceived ray at the pointing frame; chance is 1/3. The paper's column is its 39 VR participants.")
-
-        _motion_quality_page(pdf, metrics, systems)
-
-        prof = pd.read_csv(folder / "profiles.csv")
-        dprof = pd.read_csv(folder / "dataset_profiles.csv")
-        fig, axes = plt.subplots(2, 1, figsize=A4)
-        u = np.linspace(0, 1, len(dprof))
-        for col in [c for c in dprof.columns if c.startswith("accuracy_")]:
-            axes[0].plot(u, dprof[col], label=col.split("_", 1)[1])
-        axes[0].set_title("Training clips: normalised accuracy over the gesture")
-        axes[0].legend()
-        for col in [c for c in dprof.columns if c.startswith("speed_")]:
-            axes[0].plot(u, dprof[col] / dprof[col].max(), ls="--", label=f"speed (norm.) {col.split('_', 1)[1]}")
-        v = np.linspace(0, 1, len(prof))
-        for col in prof.columns:
-            q = metrics["systems"].get(col, {}).get("motion_quality")
-            label = col if q is None else (f"{col}: peak p95 {q['peak_wrist_speed_mps']['p95']:.1f} m/s, accel "
-                                           f"{q['wrist_accel_rms_mps2']['median']:.1f} m/s², >5 Hz "
-                                           f"{q['high_frequency_power']['mean']:.0%}")
-            axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label)
-        axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
-        axes[1].set_xlabel("normalised time")
-        axes[1].set_ylabel("m/s")
-        axes[1].legend(fontsize=7)
-        fig.tight_layout()
-        pdf.savefig(fig)
-        plt.close(fig)
-
+        for page in REPORT_PAGES:
+            page(pdf, folder, metrics, grids, systems)
         if run is not None:
             _training_curves(pdf, Path(run))
         if study is not None:

@@ -80,6 +80,52 @@ def check_out_folder(out: Path) -> None:
         raise FileExistsError(f"{out} is not an evaluation folder (no {METRICS}); choose an empty --out")
 
 
+def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, ref_targets: np.ndarray,
+                     distractors: np.ndarray, test_targets: np.ndarray, gt_motions: list, seed: int,
+                     observers: int, progress: Callable[[str], None] | None) -> tuple[dict, np.ndarray, np.ndarray]:
+    """One system's grid, referential game and naturalness: its CSVs go to ``tmp``; returns (its metrics,
+    its mean speed profile, GT's)."""
+    t0 = time.perf_counter()
+    acc, back, quality = _generate_accuracy(system, grid, progress, f"{system.name} grid")
+    t_grid = time.perf_counter() - t0
+    r = np.array([a.r_pt for a in acc])
+    pd.DataFrame({"x": grid[:, 0], "y": grid[:, 1], "z": grid[:, 2], "density": density, "r_pt": r,
+                  "angle_deg": [a.angle_deg for a in acc], "frame": [a.frame for a in acc],
+                  "held": [a.held for a in acc], "retracted": back,
+                  **{k: [q[k] for q in quality] for k in QUALITY_MEASURES}}).to_csv(
+        tmp / f"grid_{system.name}.csv", index=False)
+    t0 = time.perf_counter()
+    ref_motions = system.generate(ref_targets)
+    game = play(ref_motions, ref_targets, distractors, np.random.default_rng(seed + 1), observers)
+    t_ref = time.perf_counter() - t0
+    table = {k: {"mean": v["mean"], "sd": v["sd"], "sd_over_observers": v["sd_over_observers"]}
+             for k, v in game.items()}
+    ref_df = pd.DataFrame({**{f"target_{a}": ref_targets[:, i] for i, a in enumerate("xyz")},
+                           **{f"distractor{j}_{a}": distractors[:, j, i] for j in range(2)
+                              for i, a in enumerate("xyz")},
+                           **{f"correct_{k.replace('/', '_')}": v["per_trial"] for k, v in game.items()}})
+    ref_df.to_csv(tmp / f"referential_{system.name}.csv", index=False)
+    if progress:
+        progress(f"{system.name}: referential game done")
+    nat = naturalness(system.generate(test_targets), gt_motions)
+    profile, gt_profile = nat.pop("mean_profile"), nat.pop("gt_mean_profile")
+    summary = {
+        "kind": system.kind,
+        "about": system.describe(),
+        "grid": {"mean_r_pt": float(r.mean()), "median_r_pt": float(np.median(r)),
+                 "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
+                 "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
+                 "held_fraction": float(np.mean([a.held for a in acc])),
+                 "retracted_fraction": float(np.mean(back)),
+                 "seconds": t_grid},
+        "kde_correlation": density_correlation(density, r),
+        "referential": table, "referential_seconds": t_ref,
+        "naturalness": nat,
+        "motion_quality": motion_quality(quality),
+    }
+    return summary, profile, gt_profile
+
+
 def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.PathLike = DEFAULT_DATASET,
              grid_per_axis: int = GRID_PER_AXIS, referential_targets: int = REFERENTIAL_TARGETS,
              observers: int = OBSERVERS, seed: int = 0,
@@ -105,45 +151,9 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
         pd.DataFrame(test_targets, columns=list("xyz")).to_csv(tmp / "test_targets.csv", index=False)
         summaries, profiles = {}, {}
         for system in built:
-            t0 = time.perf_counter()
-            acc, back, quality = _generate_accuracy(system, grid, progress, f"{system.name} grid")
-            t_grid = time.perf_counter() - t0
-            r = np.array([a.r_pt for a in acc])
-            pd.DataFrame({"x": grid[:, 0], "y": grid[:, 1], "z": grid[:, 2], "density": density, "r_pt": r,
-                          "angle_deg": [a.angle_deg for a in acc], "frame": [a.frame for a in acc],
-                          "held": [a.held for a in acc], "retracted": back,
-                          **{k: [q[k] for q in quality] for k in QUALITY_MEASURES}}).to_csv(
-                tmp / f"grid_{system.name}.csv", index=False)
-            t0 = time.perf_counter()
-            ref_motions = system.generate(ref_targets)
-            game = play(ref_motions, ref_targets, distractors, np.random.default_rng(seed + 1), observers)
-            t_ref = time.perf_counter() - t0
-            table = {k: {"mean": v["mean"], "sd": v["sd"], "sd_over_observers": v["sd_over_observers"]}
-                     for k, v in game.items()}
-            ref_df = pd.DataFrame({**{f"target_{a}": ref_targets[:, i] for i, a in enumerate("xyz")},
-                                   **{f"distractor{j}_{a}": distractors[:, j, i] for j in range(2)
-                                      for i, a in enumerate("xyz")},
-                                   **{f"correct_{k.replace('/', '_')}": v["per_trial"] for k, v in game.items()}})
-            ref_df.to_csv(tmp / f"referential_{system.name}.csv", index=False)
-            if progress:
-                progress(f"{system.name}: referential game done")
-            nat = naturalness(system.generate(test_targets), gt_motions)
-            profiles[system.name] = nat.pop("mean_profile")
-            profiles["gt"] = nat.pop("gt_mean_profile")
-            summaries[system.name] = {
-                "kind": system.kind,
-                "about": system.describe(),
-                "grid": {"mean_r_pt": float(r.mean()), "median_r_pt": float(np.median(r)),
-                         "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
-                         "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
-                         "held_fraction": float(np.mean([a.held for a in acc])),
-                         "retracted_fraction": float(np.mean(back)),
-                         "seconds": t_grid},
-                "kde_correlation": density_correlation(density, r),
-                "referential": table, "referential_seconds": t_ref,
-                "naturalness": nat,
-                "motion_quality": motion_quality(quality),
-            }
+            summaries[system.name], profiles[system.name], profiles["gt"] = _evaluate_system(
+                system, tmp, grid, density, ref_targets, distractors, test_targets, gt_motions, seed, observers,
+                progress)
         pd.DataFrame(profiles).to_csv(tmp / "profiles.csv", index=False)
         _dataset_profiles(ds).to_csv(tmp / "dataset_profiles.csv", index=False)
         metrics = {

@@ -140,49 +140,8 @@ def trial_view(view: str, hand: str) -> dict:
     return {"condition": view, "eye": eye, "look_at": look}
 
 
-def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: str,
-               systems: Sequence[str] | None = None, naturalness_samples: int = 5, referential_samples: int = 10,
-               seed: int | None = None) -> FastAPI:
-    """The study app.
-
-    Args:
-        stimuli: folder written by ``pointing study export-stimuli``.
-        db: the SQLite file (created if missing; refused if made for another design).
-        admin_token: the secret of ``/api/admin/*``.
-        systems: the systems to compare (default: every system in the stimuli).
-        naturalness_samples, referential_samples: targets per system in stage 1 and stage 2 (paper: 5, 10).
-        seed: seed of the participants' plans (None: fresh entropy; a seed makes a scripted study repeatable).
-    """
-    if len(admin_token) < 8:
-        raise ValueError("the admin token must be at least 8 characters")
-    manifest = load_manifest(stimuli, systems)
-    systems = list(systems or manifest["systems"])
-    targets, distractors = np.asarray(manifest["targets"]), np.asarray(manifest["distractors"])
-    design = {"stimuli_seed": manifest["seed"], "num_targets": manifest["num_targets"], "systems": systems,
-              "naturalness_samples": naturalness_samples, "referential_samples": referential_samples}
-    if naturalness_samples < 1 or referential_samples < 1 or naturalness_samples + referential_samples > len(targets):
-        raise ValueError(f"naturalness ({naturalness_samples}) and referential ({referential_samples}) samples must "
-                         f"be ≥ 1 and together at most the {len(targets)} stimuli targets")
-    store = StudyStore(db)
-    store.check_design(design)
-
-    @functools.lru_cache(maxsize=4096)
-    def record(system: str, index: int) -> dict:
-        return load_record(stimuli, system, index)
-
-    for s in systems:  # every stimulus is readable before the first participant comes
-        for i in range(len(targets)):
-            record(s, i)
-    rng = np.random.default_rng(seed)
-    rng_lock = threading.Lock()
-
-    app = FastAPI(title="pointing-amp perceptual study", version="1",
-                  description=__doc__.split("\n\n", 1)[1] if __doc__ else None,
-                  docs_url=None, redoc_url=None)  # no Swagger page: it loads from a CDN (the API is in docs/study.md)
-    app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
-    failures = AdminFailures()
-    app.state.store = store
-    app.state.systems = systems
+def _add_error_handlers(app: FastAPI) -> None:
+    """Every error is ``{"error": message}``: answer errors, HTTP errors and malformed bodies (422)."""
 
     @app.exception_handler(AnswerError)
     async def answer_error(request: Request, exc: AnswerError):
@@ -201,6 +160,13 @@ def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: s
             where = ".".join(str(p) for p in err.get("loc", ()) if p != "body") or "body"
             parts.append(f"{where}: {err.get('msg')}")
         return JSONResponse({"error": "malformed request: " + "; ".join(parts)}, status_code=422)
+
+
+def _add_participant_routes(app: FastAPI, store: StudyStore, manifest: dict, systems: list[str], targets: np.ndarray,
+                            distractors: np.ndarray, naturalness_samples: int, referential_samples: int,
+                            record, rng: np.random.Generator) -> None:
+    """The design, a new participant (their plan drawn from ``rng``), their next trial and their answers."""
+    rng_lock = threading.Lock()
 
     @app.get("/api/design")
     def get_design():
@@ -235,6 +201,11 @@ def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: s
         row = store.answer(pid, answer.trial_id, answer.rating, answer.choice, answer.response_ms)
         return {"trial_id": row["trial_id"], "answered_at": row["answered_at"]}
 
+
+def _add_admin_routes(app: FastAPI, store: StudyStore, admin_token: str) -> None:
+    """The CSV export, behind the admin token (wrong tokens are rate-limited)."""
+    failures = AdminFailures()
+
     @app.get("/api/admin/export.csv")
     def export(authorization: str | None = Header(default=None)):
         given = bearer(authorization)
@@ -248,6 +219,51 @@ def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: s
         return Response(store.export_csv(), media_type="text/csv",
                         headers={"Content-Disposition": 'attachment; filename="study.csv"'})
 
+
+def create_app(stimuli: str | os.PathLike, db: str | os.PathLike, admin_token: str,
+               systems: Sequence[str] | None = None, naturalness_samples: int = 5, referential_samples: int = 10,
+               seed: int | None = None) -> FastAPI:
+    """The study app.
+
+    Args:
+        stimuli: folder written by ``pointing study export-stimuli``.
+        db: the SQLite file (created if missing; refused if made for another design).
+        admin_token: the secret of ``/api/admin/*``.
+        systems: the systems to compare (default: every system in the stimuli).
+        naturalness_samples, referential_samples: targets per system in stage 1 and stage 2 (paper: 5, 10).
+        seed: seed of the participants' plans (None: fresh entropy; a seed makes a scripted study repeatable).
+    """
+    if len(admin_token) < 8:
+        raise ValueError("the admin token must be at least 8 characters")
+    manifest = load_manifest(stimuli, systems)
+    systems = list(systems or manifest["systems"])
+    targets, distractors = np.asarray(manifest["targets"]), np.asarray(manifest["distractors"])
+    design = {"stimuli_seed": manifest["seed"], "num_targets": manifest["num_targets"], "systems": systems,
+              "naturalness_samples": naturalness_samples, "referential_samples": referential_samples}
+    if naturalness_samples < 1 or referential_samples < 1 or naturalness_samples + referential_samples > len(targets):
+        raise ValueError(f"naturalness ({naturalness_samples}) and referential ({referential_samples}) samples must "
+                         f"be ≥ 1 and together at most the {len(targets)} stimuli targets")
+    store = StudyStore(db)
+    store.check_design(design)
+
+    @functools.lru_cache(maxsize=4096)
+    def record(system: str, index: int) -> dict:
+        return load_record(stimuli, system, index)
+
+    for s in systems:  # every stimulus is readable before the first participant comes
+        for i in range(len(targets)):
+            record(s, i)
+    app = FastAPI(title="pointing-amp perceptual study", version="1",
+                  description=__doc__.split("\n\n", 1)[1] if __doc__ else None,
+                  docs_url=None, redoc_url=None)  # no Swagger page: it loads from a CDN (the API is in docs/study.md)
+    app.add_middleware(BodyLimit, limit=MAX_BODY_BYTES)
+    app.state.store = store
+    app.state.systems = systems
+
+    _add_error_handlers(app)
+    _add_participant_routes(app, store, manifest, systems, targets, distractors, naturalness_samples,
+                            referential_samples, record, np.random.default_rng(seed))
+    _add_admin_routes(app, store, admin_token)
     @app.get("/")
     def index():
         return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
