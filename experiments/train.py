@@ -4,7 +4,9 @@ Run folder ``OUT/<name>/<task id>/``: ``config.yaml`` (the resolved experiment a
 TensorBoard events and ``model_<it>.pt`` checkpoints (rsl-rl), ``policy.onnx`` (exported at the end),
 ``policy.pt`` (the kept iteration: the best validation score, experiments/validation.py; the last
 iteration without validation), ``train.json`` (wall-clock, samples, commit, validations). ``--resume`` continues from a run folder's newest
-checkpoint. Collection runs on one torch thread, the update on ``update_threads``.
+checkpoint up to the experiment's ``iterations`` in all; checkpoints are atomic and carry the
+validations, so a run killed at any moment (``kill -9`` included) resumes consistently, losing at
+most one save interval. Collection runs on one torch thread, the update on ``update_threads``.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import copy
 import io
 import json
+import os
 import shutil
 import sys
 import time
@@ -137,9 +140,107 @@ def latest_checkpoint(run: Path) -> Path:
     return ckpts[-1]
 
 
-def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict:
-    """Train (or continue) one policy; return its train.json facts."""
+def _training_runner_class():
+    """rsl-rl's OnPolicyRunner with checkpoints that survive a kill (built lazily: rsl-rl is heavy)."""
     from rsl_rl.runners import OnPolicyRunner
+
+    class TrainingRunner(OnPolicyRunner):
+        """Checkpoints are written atomically (a temp file, then a rename) and carry the training's own
+        state in ``infos["training"]`` (every validation so far, the kept one and its actor, the
+        wall-clock), so a run killed at any moment resumes from its last checkpoint consistently. On a
+        resume (``purge_from``), TensorBoard is told to drop what the killed process logged after it."""
+
+        progress = None
+        """() -> dict: the training state to store in each checkpoint."""
+        purge_from: int | None = None
+        """The first iteration the resumed run logs again (TensorBoard purges that step and later)."""
+
+        def save(self, path: str, infos: dict | None = None) -> None:
+            infos = {**(infos or {}), **({"training": self.progress()} if self.progress is not None else {})}
+            tmp = f"{path}.tmp-{os.getpid()}"
+            super().save(tmp, infos)
+            os.replace(tmp, path)
+
+        def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
+            if self.purge_from is not None:
+                init = self.logger.init_logging_writer
+
+                def init_and_purge() -> None:
+                    init()
+                    _purge_tensorboard(self.logger.writer, self.purge_from)
+
+                self.logger.init_logging_writer = init_and_purge
+            super().learn(num_learning_iterations, init_at_random_ep_len=init_at_random_ep_len)
+
+    return TrainingRunner
+
+
+def _purge_tensorboard(writer, step: int) -> None:
+    """Mark a restart at ``step`` in a new events file: TensorBoard (and ``read_curves``) then drop the
+    earlier files' events at ``step`` and after, as ``SummaryWriter(purge_step=step)`` does."""
+    if writer is None or not hasattr(writer, "file_writer"):
+        return
+    from tensorboard.compat.proto.event_pb2 import Event, SessionLog
+
+    writer.file_writer.add_event(Event(step=step, file_version="brain.Event:2"))
+    writer.file_writer.add_event(Event(step=step, session_log=SessionLog(status=SessionLog.START)))
+
+
+class _Progress:
+    """What a task's training has found so far: every validation, the kept one (and its actor), the
+    wall-clock of earlier processes; stored in each checkpoint and restored on resume."""
+
+    def __init__(self, state: dict | None = None):
+        state = state or {}
+        self.validations: list[dict] = list(state.get("validations", []))
+        self.kept: dict = dict(state.get("kept", {}))
+        self.kept_actor: dict | None = state.get("kept_actor")
+        self.earlier_seconds: float = float(state.get("seconds", 0.0))
+        self.started = time.perf_counter()
+
+    def seconds(self) -> float:
+        return self.earlier_seconds + time.perf_counter() - self.started
+
+    def state(self) -> dict:
+        return {"validations": self.validations, "kept": self.kept, "kept_actor": self.kept_actor,
+                "seconds": self.seconds()}
+
+
+def _resume(runner, run: Path) -> _Progress:
+    """Load the newest checkpoint of ``run`` into ``runner``; restore the training state it carries and
+    a ``policy.pt`` consistent with it (the kill may have come after a new best that the checkpoint
+    does not know of); remove temp files a kill left."""
+    for stale in run.glob("model_*.pt.tmp-*"):
+        stale.unlink(missing_ok=True)
+    infos = runner.load(str(latest_checkpoint(run))) or {}
+    progress = _Progress(infos.get("training"))
+    if progress.kept_actor is not None:
+        policy = run / POLICY_FILE
+        current = torch.load(policy, weights_only=False)["iter"] if policy.exists() else None
+        if current != progress.kept["iteration"]:
+            _write_actor(policy, progress.kept_actor, progress.kept["iteration"])
+    runner.purge_from = runner.current_learning_iteration + 1
+    return progress
+
+
+def _write_actor(path: Path, actor_state: dict, iteration: int) -> None:
+    from motions.clip import atomic_write_bytes
+
+    buf = io.BytesIO()
+    torch.save({"actor_state_dict": actor_state, "iter": int(iteration), "infos": None}, buf)
+    atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def iterations_done(run: Path) -> int:
+    """Iterations a task folder has trained (its newest checkpoint's plus one; 0 without one)."""
+    from pointing_task.evaluation.policy import model_checkpoints
+
+    ckpts = model_checkpoints(run)
+    return int(ckpts[-1].stem.split("_")[1]) + 1 if ckpts else 0
+
+
+def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict:
+    """Train (or continue) one policy up to ``exp["iterations"]`` in all; return its train.json facts."""
     from tqdm import tqdm
 
     from pointing_task import make_vec_env
@@ -150,68 +251,88 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yaml").write_text(yaml.safe_dump({"experiment": exp, "task": task_id, "train_cfg": cfg,
                                                      "env_cfg": env.cfg.__dict__}, sort_keys=False))
-    runner = OnPolicyRunner(env, copy.deepcopy(cfg), log_dir=str(run), device="cpu")
-    if resume:
-        runner.load(str(latest_checkpoint(run)))
-    total = exp["iterations"]
-    commit = git_commit()
+    runner = _training_runner_class()(env, copy.deepcopy(cfg), log_dir=str(run), device="cpu")
+    progress = _resume(runner, run) if resume else _Progress()
+    runner.progress = progress.state
     first = runner.current_learning_iteration + 1 if resume else 0
+    total = exp["iterations"] - first
+    if total < 1:
+        raise ExperimentError(f"{run}: already trained {first} iterations, the experiment's {exp['iterations']}; "
+                              f"--set iterations=N (the total) to train further")
+    commit = git_commit()
     validator = PolicyValidator(task_id, exp, exp["validation_targets"]) if exp["validate_every"] else None
-    kept: dict = {}
-    validations: list[dict] = []
     done = 0
     losses: dict = {}  # the latest update's loss dict (use_update_threads fills it)
     disc_sums: dict = {}  # the discriminator's statistics summed since the last validation
+    disc_count = 0
 
     def after_update() -> None:
         """Tick the bar; every validate_every iterations score the policy and keep the best
         (experiments/validation.py), with the discriminator's mean statistics since the last validation."""
-        nonlocal done, kept, disc_sums
+        nonlocal done, disc_sums, disc_count
         done += 1
+        iteration = first + done - 1
         bar.update(1)
         for key in DISCRIMINATOR_STATS:
             if key in losses:
                 disc_sums[key] = disc_sums.get(key, 0.0) + float(losses[key])
-        if validator is None or done % exp["validate_every"]:
+        disc_count += 1
+        if validator is None or (iteration + 1) % exp["validate_every"]:
             return
-        disc = {key: total / exp["validate_every"] for key, total in disc_sums.items()}
-        disc_sums = {}
-        scores = {"iteration": first + done - 1, **validator(runner), **disc}
+        disc = {key: value / disc_count for key, value in disc_sums.items()}
+        disc_sums, disc_count = {}, 0
+        scores = {"iteration": iteration, **validator(runner), **disc}
         runner.alg.train_mode()  # get_inference_policy() switched to eval mode; learning goes on
-        validations.append(scores)
+        progress.validations.append(scores)
         if runner.logger.writer is not None:
             for key in ("score", "mean_r_pt", "retracted_fraction", "wrist_accel_rms_mps2"):
-                runner.logger.writer.add_scalar(f"Validation/{key}", scores[key], scores["iteration"])
-        if not kept or scores["score"] > kept["score"]:
-            kept = scores
-            save_policy(runner, run / POLICY_FILE, scores["iteration"])
+                runner.logger.writer.add_scalar(f"Validation/{key}", scores[key], iteration)
+            runner.logger.writer.flush()  # the curves on disk keep up with the validations
+        if not progress.kept or scores["score"] > progress.kept["score"]:
+            progress.kept = scores
+            progress.kept_actor = {k: v.detach().clone() for k, v in runner.alg.get_policy().state_dict().items()}
+            save_policy(runner, run / POLICY_FILE, iteration)
         bar.set_postfix(r_pt=f"{scores['mean_r_pt']:.3f}", back=f"{scores['retracted_fraction']:.2f}",
-                        kept=kept["iteration"])
+                        kept=progress.kept["iteration"])
 
-    start = time.perf_counter()
-    # one learn() call: rsl-rl opens a new TensorBoard events file at every call
-    with tqdm(total=total, desc=task_id, unit="it", file=sys.stderr) as bar:
+    # one learn() call per process: rsl-rl opens a new TensorBoard events file at every call
+    with tqdm(total=exp["iterations"], initial=first, desc=task_id, unit="it", file=sys.stderr) as bar:
         use_update_threads(runner, exp["update_threads"], record=losses, on_update=after_update)
         learn_more(runner, total, continuing=resume, random_start=not resume)
-    seconds = time.perf_counter() - start
     runner.export_policy_to_onnx(str(run), "policy.onnx")
-    if not kept:  # no validation: the last iteration
+    if not progress.kept:  # no validation: the last iteration
         save_policy(runner, run / POLICY_FILE, runner.current_learning_iteration)
-    facts = {"task": task_id, "iterations": runner.current_learning_iteration + 1, "seconds": seconds,
-             "samples": total * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": commit,
-             "kept_iteration": kept.get("iteration", runner.current_learning_iteration), "kept": kept,
-             "validations": validations}
+    iterations = runner.current_learning_iteration + 1
+    facts = {"task": task_id, "iterations": iterations, "seconds": progress.seconds(),
+             "samples": iterations * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": commit,
+             "kept_iteration": progress.kept.get("iteration", runner.current_learning_iteration),
+             "kept": progress.kept, "validations": progress.validations}
     (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
     return facts
 
 
 def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = None) -> list[dict]:
-    """Train every policy of the experiment under ``out/<name>/``."""
+    """Train every policy of the experiment under ``out/<name>/``. ``resume`` (the experiment folder, or
+    one task's) continues each unfinished policy from its newest checkpoint up to ``iterations`` in all:
+    a policy that has them is kept as it is, one with no checkpoint yet starts."""
     root = Path(out) / exp["name"]
     tasks = task_ids(exp)
-    if resume is not None:
-        resume = Path(resume)
-        if resume.name in tasks:
-            return [train_task(exp, resume.name, resume, resume=True)]
-        return [train_task(exp, t, resume / t, resume=True) for t in tasks]
-    return [train_task(exp, t, root / t) for t in tasks]
+    if resume is None:
+        return [train_task(exp, t, root / t) for t in tasks]
+    resume = Path(resume)
+    if resume.name in tasks:
+        return [train_task(exp, resume.name, resume, resume=True)]
+    if not resume.is_dir():
+        raise ExperimentError(f"{resume}: no such run folder to resume")
+    todo = [t for t in tasks if iterations_done(resume / t) < exp["iterations"]
+            or not RunFolder(resume).is_finished([t])]
+    if not todo:
+        raise ExperimentError(f"{resume}: every policy has trained the experiment's {exp['iterations']} iterations; "
+                              f"--set iterations=N (the total) to train further")
+    facts = []
+    for t in tasks:
+        if t in todo:
+            facts.append(train_task(exp, t, resume / t, resume=iterations_done(resume / t) > 0))
+        else:
+            facts.append(json.loads((resume / t / "train.json").read_text()))
+    return facts

@@ -96,7 +96,7 @@ def test_bad_keys_fail_naming_the_key(tmp_path):
 @pytest.fixture(scope="module")
 def smoke_runs(tmp_path_factory):
     """The smoke experiment trained once (3 iterations, validated at each), a copy of that run, and
-    the original resumed for 3 more: {"root", "first", "resumed", "cmd"} (first: the 3-iteration copy)."""
+    the original resumed to 6: {"root", "first", "resumed", "cmd"} (first: the 3-iteration copy)."""
     import shutil
 
     root = tmp_path_factory.mktemp("smoke")
@@ -108,6 +108,9 @@ def smoke_runs(tmp_path_factory):
     first = root / "first" / "smoke"
     shutil.copytree(root / "smoke", first)
     r = subprocess.run(cmd + ["--resume", str(run)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "already trained 3 iterations" in r.stderr  # iterations is the total
+    r = subprocess.run(cmd + ["--resume", str(run), "--set", "iterations=6"], capture_output=True, text=True,
+                       timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     return {"root": root, "first": first, "resumed": root / "smoke", "cmd": cmd}
 
@@ -150,7 +153,8 @@ def test_smoke_training_resumes_after_the_last_iteration(smoke_runs):
     run = smoke_runs["resumed"] / "Pointing-All-v0"
     facts = json.loads((run / "train.json").read_text())
     assert facts["iterations"] == 6 and (run / "model_5.pt").is_file()  # continued after iteration 2
-    assert [v["iteration"] for v in facts["validations"]] == [3, 4, 5]
+    assert [v["iteration"] for v in facts["validations"]] == [0, 1, 2, 3, 4, 5]  # the earlier ones carried over
+    assert facts["kept"] == max(facts["validations"], key=lambda v: v["score"])
     assert torch.load(run / "policy.pt", weights_only=False)["iter"] == facts["kept_iteration"]
 
 
@@ -188,7 +192,7 @@ def test_shipping_keeps_what_evaluation_needs_and_the_same_gestures(smoke_runs, 
     assert {"config.yaml", "train.json", "policy.pt"} <= set(files) and not any(f.startswith("model_") for f in files)
     slim = torch.load(shipped / "Pointing-All-v0" / "policy.pt", weights_only=False)
     kept = json.loads((run / "Pointing-All-v0" / "train.json").read_text())["kept_iteration"]
-    assert set(slim) == {"actor_state_dict", "iter", "infos"} and slim["iter"] == kept and 3 <= kept <= 5
+    assert set(slim) == {"actor_state_dict", "iter", "infos"} and slim["iter"] == kept and 0 <= kept <= 5
     for m, n in zip(load_system("amp_base", run=str(run)).generate(TARGETS),
                     load_system("amp_base", run=str(shipped)).generate(TARGETS)):
         np.testing.assert_allclose(m.keypoints, n.keypoints, atol=1e-6)
