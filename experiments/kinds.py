@@ -15,6 +15,7 @@ by ``pointing main --experiments NAME`` with no list to edit.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 from experiments.errors import ExperimentError
@@ -41,6 +42,17 @@ class ExperimentKind:
 
     def finished(self, folder: str | os.PathLike, exp: dict) -> bool:
         """Whether ``folder`` holds this experiment finished (``pointing_task.run_folder``)."""
+        raise NotImplementedError
+
+    def interrupted(self, folder: str | os.PathLike, exp: dict) -> bool:
+        """Whether ``folder`` holds an unfinished run of this very experiment with a checkpoint to
+        resume from (training was killed or stopped)."""
+        folder = Path(folder)
+        return folder.is_dir() and not self.finished(folder, exp) and any(
+            _same_experiment(config, exp) for config in self.resumable_configs(folder))
+
+    def resumable_configs(self, folder: Path) -> list[Path]:
+        """The config.yaml of each part of a run in ``folder`` that has a checkpoint."""
         raise NotImplementedError
 
     def ship(self, run: str | os.PathLike, dest: str | os.PathLike) -> list[Path]:
@@ -74,6 +86,10 @@ class AMPExperiment(ExperimentKind):
         run = RunFolder(folder)
         return not run.is_moglow and run.is_finished(task_ids(exp))
 
+    def resumable_configs(self, folder):
+        return [task / "config.yaml" for task in sorted(folder.iterdir())
+                if task.is_dir() and any(task.glob("model_*.pt"))]
+
 
 class MoGlowExperiment(ExperimentKind):
     model = "moglow"
@@ -91,6 +107,22 @@ class MoGlowExperiment(ExperimentKind):
     def finished(self, folder, exp):
         run = RunFolder(folder)
         return run.is_moglow and run.is_finished()
+
+    def resumable_configs(self, folder):
+        from moglow.checkpoint import CHECKPOINT
+
+        return [folder / "config.yaml"] if (folder / CHECKPOINT).exists() else []
+
+
+def _same_experiment(config: Path, exp: dict) -> bool:
+    """Whether a run's config.yaml was written for ``exp`` (as YAML stores it)."""
+    import yaml
+
+    try:
+        saved = yaml.safe_load(config.read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return False
+    return isinstance(saved, dict) and saved.get("experiment") == yaml.safe_load(yaml.safe_dump(exp, sort_keys=False))
 
 
 KINDS = {kind.model: kind for kind in (AMPExperiment(), MoGlowExperiment())}
@@ -127,10 +159,15 @@ def train_or_load(exp: dict, out: str | os.PathLike, shipped: str | os.PathLike 
                   train: bool = False) -> tuple[Path, bool]:
     """The run folder of the experiment and whether it was trained now: ``out/<name>`` if finished
     there, else the shipped folder (default ``experiments/policies/<name>``) if finished, else train
-    into ``out/<name>`` (always when ``train``)."""
+    into ``out/<name>`` (always when ``train``). An interrupted run of the same experiment in
+    ``out/<name>`` is resumed from its checkpoints, not started again."""
     kind = experiment_kind(exp)
     local = Path(out) / exp["name"]
     shipped = Path(shipped) if shipped is not None else SHIPPED_POLICIES / exp["name"]
+    if kind.interrupted(local, exp):
+        print(f"{exp['name']}: resuming the interrupted run in {local}", file=sys.stderr, flush=True)
+        kind.train(exp, out, resume=local)
+        return local, True
     if not train:
         for folder in (local, shipped):
             if kind.finished(folder, exp):

@@ -85,6 +85,13 @@ def test_training_killed_with_sigkill_resumes_consistently(tmp_path):
                             for i, s in disc_opt.items())
     assert [v["iteration"] for v in progress.validations] == list(range(VALIDATE - 1, newest + 1, VALIDATE))
 
+    # `pointing main` would resume this run (train_or_load), but not one of a different experiment
+    from experiments.kinds import experiment_kind
+
+    kind = experiment_kind(exp)
+    assert kind.interrupted(tmp_path / "smoke", exp)
+    assert not kind.interrupted(tmp_path / "smoke", {**exp, "seed": exp["seed"] + 1})
+
     r = subprocess.run(cmd + ["--resume", str(tmp_path / "smoke")], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     facts = json.loads((run / "train.json").read_text())
@@ -98,3 +105,4 @@ def test_training_killed_with_sigkill_resumes_consistently(tmp_path):
     assert _steps(run, "Loss/amp_disc") == list(range(ITERATIONS))
     assert _steps(run, "Validation/score") == list(range(VALIDATE - 1, ITERATIONS, VALIDATE))
     assert not list(run.glob("*.tmp-*"))
+    assert kind.finished(tmp_path / "smoke", exp) and not kind.interrupted(tmp_path / "smoke", exp)
