@@ -116,3 +116,38 @@ def test_an_out_under_a_file_is_refused_before_any_work(tmp_path):
         assert r.returncode == 2 and r.stderr.strip() == (f"pointing: error: cannot create {tmp_path / 'afile' / cmd[-1].split('/')[-1]}: "
                                                          f"{tmp_path / 'afile'} is a file, not a folder")
         assert "generating clips" not in r.stderr  # refused before the work
+
+
+@pytest.mark.parametrize("damage", ["empty", "corrupt"])
+def test_a_dataset_with_a_broken_clip_is_one_line_naming_the_file(tmp_path, damage):
+    import shutil
+
+    from motions.dataset import DEFAULT_DATASET
+
+    ds = tmp_path / "ds"
+    shutil.copytree(DEFAULT_DATASET, ds)
+    clip = sorted(ds.glob("train_*.npz"))[3]
+    data = bytearray(clip.read_bytes())
+    if damage == "empty":
+        data = bytearray()
+    else:
+        for i in range(len(data) // 2, len(data) // 2 + 200):
+            data[i] ^= 0xFF
+    clip.write_bytes(bytes(data))
+    for args in (("data", "validate", ds), ("data", "figures", ds, "--out", tmp_path / "f.png")):
+        r = pointing(*args)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("pointing: error: "), r.stderr
+        assert clip.name in lines[0], lines[0]
+    assert not (tmp_path / "f.png").exists()
+
+
+@pytest.mark.parametrize("text", ["algorithm:\n  learning_rate: fast\n", "runner: 5\n", "actor:\n  hidden_dims: 32\n",
+                                  "seed: zero\n"])
+def test_a_yaml_of_the_wrong_type_leaves_no_run_folder(tmp_path, text):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\n" + text)
+    r = pointing("train", bad, "--out", tmp_path / "runs")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and str(bad) in lines[0], r.stderr
+    assert not (tmp_path / "runs").exists()
