@@ -229,6 +229,21 @@ def test_eval_report_and_render_end_to_end(tmp_path):
     assert "+0.718" in text  # the paper's MoGlow correlation beside ours
     assert "Training curves" in text and "Train/mean_reward" in text
     assert "Motion quality over the grid" in text and f"{clips['peak_wrist_speed_mps']['max']:.2f}" in text
+    # page 1 is the verdict table: the paper's values, ours with their intervals, verdicts and rules
+    first = subprocess.run(["pdftotext", "-layout", "-f", "1", "-l", "1", str(tmp_path / "report.pdf"), "-"],
+                           capture_output=True, text=True, check=True).stdout
+    assert "Which of the paper's findings hold" in first and "synthetic" in first
+    assert "not comparable" in first and "reproduced" in first  # verdict words (the paper's AMP rows: not evaluated)
+    assert "0.62" in first and "95.5 %" in first and "+0.718" in first  # the paper's values
+    ref = metrics["systems"]["gt_nn"]["referential_overall"]["forearm"]  # GT-NN: a paper system
+    assert f"{100 * ref['ci95'][0]:.1f}, {100 * ref['ci95'][1]:.1f}]" in first  # ours, with its interval
+    assert "Rules" in first and "Holm" in first
+    # the statistics, for tools: intervals (ci95) and Holm-corrected paired tests (p_holm)
+    assert len(ik["grid"]["ci95"]["mean_r_pt"]) == 2 and "ci95" in ik["naturalness"]
+    assert ik["grid"]["ci95"]["mean_r_pt"][0] <= ik["grid"]["mean_r_pt"] <= ik["grid"]["ci95"]["mean_r_pt"][1]
+    (pair,) = metrics["comparisons"]["grid_r_pt"]
+    assert {pair["a"], pair["b"]} == {"gt_nn", "ik"} and 0.0 <= pair["p_holm"] <= 1.0 and pair["n"] == 27
+    assert any(v["verdict"] == "not comparable" for v in metrics["verdicts"])  # the paper's AMP rows: not evaluated
     r = _pointing("render", "gt_nn", "--target", 2.0, -0.5, 1.4, "--out", tmp_path / "g.mp4",
                   "--width", 320, "--height", 240, "--fps", 10)
     assert r.returncode == 0, r.stderr

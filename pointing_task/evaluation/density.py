@@ -23,6 +23,10 @@ def kde_density(train_targets: np.ndarray, points: np.ndarray) -> tuple[np.ndarr
 
 
 def density_correlation(density: np.ndarray, accuracy: np.ndarray) -> dict:
-    """Spearman r and p between density and accuracy (NaN-safe)."""
+    """Spearman r and p between density and accuracy (NaN-safe), with r's 95 % interval (Fisher z)."""
+    from pointing_task.evaluation.statistics import spearman_ci95
+
     res = spearmanr(density, accuracy, nan_policy="omit")
-    return {"spearman_r": float(res.statistic), "p_value": float(res.pvalue), "n": int(np.isfinite(accuracy).sum())}
+    n = int(np.isfinite(accuracy).sum())
+    return {"spearman_r": float(res.statistic), "p_value": float(res.pvalue), "n": n,
+            "ci95": spearman_ci95(float(res.statistic), n)}

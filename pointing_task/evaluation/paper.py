@@ -14,3 +14,12 @@ REFERENTIAL_VR = {  # VR perceptual test (39 participants): mean ± sd, across /
     "amp_base": ((0.83, 0.38), (0.84, 0.37)), "amp_pfnn_8": ((0.96, 0.20), (0.95, 0.22)),
 }
 SCOTT_BANDWIDTH = (0.80, 0.36, 0.35)  # per-axis KDE bandwidth of the paper's training targets, m
+REFERENTIAL_OVERALL = {  # VR perceptual test, stage 2: referential accuracy over both positions (text of §Results)
+    "amp_pfnn_8": 0.955, "gt_nn": 0.856, "amp_base": 0.830, "moglow": 0.459,
+}
+NATURALNESS_MOS = {  # VR perceptual test, stage 1: naturalness MOS on 1–5 (text of §Results)
+    "amp_pfnn_8": 3.57, "gt_nn": 4.01, "amp_base": 2.93, "moglow": 2.61,
+}
+VR_PARTICIPANTS = 39
+VR_REFERENTIAL_TRIALS = 10
+"""Stage-2 trials per participant and system (the paper's design; ours by default too)."""

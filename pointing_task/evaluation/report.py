@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
+from pointing_task.evaluation import paper  # noqa: E402
 from motions.clip import atomic_write_bytes  # noqa: E402
 from pointing_task.evaluation.accuracy import RETRACTED_M  # noqa: E402
 from pointing_task.evaluation.run import METRICS  # noqa: E402
@@ -32,7 +33,18 @@ class ReportError(ValueError):
     """The folder is not a complete evaluation folder."""
 
 
-def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note: str = "") -> None:
+def _drop_constant_columns(header: list[str], rows: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+    """Without the columns (but the first) whose value is the same in every row: they say nothing."""
+    if len(rows) < 2:
+        return header, rows
+    keep = [0] + [j for j in range(1, len(header)) if len({r[j] for r in rows}) > 1]
+    return [header[j] for j in keep], [[r[j] for j in keep] for r in rows]
+
+
+def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note: str = "",
+                drop_constant: bool = True) -> None:
+    if drop_constant:
+        header, rows = _drop_constant_columns(header, rows)
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.95, title, fontsize=14, weight="bold")
     ax = fig.add_axes([0.04, 0.25, 0.92, 0.65])
@@ -124,17 +136,32 @@ def _training_curves(pdf, run: Path) -> None:
     plt.close(fig)
 
 
+def _study_summary(folder: Path) -> dict:
+    """The summary.json of a ``pointing study analyze`` folder."""
+    from pointing_task.study.analysis import SUMMARY
+
+    if not (folder / SUMMARY).is_file():
+        raise ReportError(f"{folder} is not a study analysis folder (no {SUMMARY}); run `pointing study analyze`")
+    return _read_json(folder / SUMMARY)
+
+
 def _study_pages(pdf, folder: Path) -> None:
     """The perceptual study's tables and figures (a ``pointing study analyze`` folder)."""
     path = folder / "summary.json"
     if not path.is_file():
         raise ReportError(f"{folder} is not a study analysis folder (no summary.json); run `pointing study analyze`")
     summary = _read_json(path)
+    def paper_cell(table: dict, name: str, percent: bool) -> str:
+        return "–" if name not in table else (f"{100 * table[name]:.1f} %" if percent else f"{table[name]:.2f}")
+
     rows = [[name, str(s["participants"]), f"{s['accuracy_mean']:.2f} ± {s['accuracy_sd']:.2f}",
-             f"{s['naturalness_mean']:.2f} ± {s['naturalness_sd']:.2f}"] for name, s in summary["systems"].items()]
+             paper_cell(paper.REFERENTIAL_OVERALL, name, True),
+             f"{s['naturalness_mean']:.2f} ± {s['naturalness_sd']:.2f}", paper_cell(paper.NATURALNESS_MOS, name, False)]
+            for name, s in summary["systems"].items()]
     _table_page(pdf, f"Perceptual study: {summary['participants']} participants, {summary['answers']} answers",
-                ["system", "participants", "referential accuracy", "naturalness MOS"], rows,
-                f"Means ± sd over participants' means. Database: {summary['db']}. Check who the participants were: "
+                ["system", "participants", "referential accuracy", "paper (VR, 39)", "naturalness MOS", "paper MOS"],
+                rows, f"Means ± sd over participants' means; the paper's VR study (39 participants) beside them. "
+                f"Database: {summary['db']}. Check who the participants were: "
                 "`pointing study simulate` fills a database with SIMULATED participants (user agent "
                 "'simulated participant'), whose answers are not human data.")
     rows = [[t["measure"], t["a"], t["b"], str(t["n"]), f"{t['p']:.2g}", f"{t['p_holm']:.2g}",
@@ -238,32 +265,84 @@ def _fraction(value: float | None) -> str:
     return "–" if value is None else f"{value:.2f}"
 
 
+GLOSSARY = (
+    ("r_pt", "the paper's pointing accuracy (e^θ̂ − 1)/e with θ̂ = 1 − ∠(wrist→target, elbow→wrist)/π; 0 when "
+             "pointing straight away, (e − 1)/e = 0.632 when exact. A gesture's r_pt is its best over the frames "
+             "where the wrist stays below 0.5 m/s for 0.15 s (forward differences at the motion's own rate, so "
+             "a frame-to-frame zig-zag is motion); a gesture that never holds still scores 0."),
+    ("angle", "∠(wrist→target, elbow→wrist) at that frame, in degrees; the table shows the mean over grid "
+              "points (metrics.json also holds the median)."),
+    ("back", f"retracted: the pointing wrist ends within {RETRACTED_M * 100:.0f} cm of where it started, as "
+             "in every clip."),
+    ("Spearman", "rank correlation between the KDE density of the training targets (scipy gaussian_kde, "
+                 "Scott's rule) at each grid point and that point's r_pt."),
+    ("ref. across / side", "the simulated referential game: the share of trials (target + 2 distractors "
+                           "20–40 cm away) in which an observer picks the target from the forearm ray at the "
+                           "pointing frame. The observer stands across from the character or beside its "
+                           "pointing shoulder and sees the ray with Gaussian noise (0.5° in the image plane, "
+                           "1.5° along the line of sight); an exact pointer is read right in 96–98 %."),
+    ("Fréchet", "distance between Gaussians fitted to the statistics (mean, sd) of 0.5-s windows of the "
+                "upper-body keypoints and their velocities, a system's gestures for the test targets against "
+                "the held-out test clips; 0 is identical, lower is closer."),
+    ("speed r", "Pearson r between a system's mean time-normalised pointing-wrist speed profile and the "
+                "test clips'."),
+    ("motion measures", "per gesture at 30 fps: the pointing wrist's acceleration RMS (second differences), "
+                        "its peak speed (forward differences), the free wrist's largest distance from its start, "
+                        "and the share of wrist-velocity power above 5 Hz (chatter at the 30 Hz control rate "
+                        "is a 15 Hz zig-zag)."),
+    ("95 % CI", "bootstrap percentile interval (2000 resamples, seeded) over grid points, referential trials "
+                "or gestures; for Spearman r, Fisher's z."),
+)
+"""(term, definition) of every measure in the report."""
+
+
 def _summary_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
-    """The first page: every system's headline numbers beside the paper's."""
-    paper = metrics["paper"]
+    """Every system's headline numbers (constant columns dropped), and the glossary of the measures."""
+    import textwrap
+
+    paper_values = metrics["paper"]
     ds = metrics["dataset"]
     rows = []
     for name in systems:
         s = metrics["systems"][name]
         ref = s["referential"]
-        rows.append([name, f"{s['grid']['mean_r_pt']:.3f}", f"{s['grid']['mean_angle_deg']:.1f}",
-                     f"{s['grid']['held_fraction']:.2f}", _fraction(s["grid"].get("retracted_fraction")),
-                     f"{s['kde_correlation']['spearman_r']:+.3f}",
+        ci = s["grid"].get("ci95", {}).get("mean_r_pt")
+        rows.append([name, f"{s['grid']['mean_r_pt']:.3f}" + (f" [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else ""),
+                     f"{s['grid']['mean_angle_deg']:.1f}", f"{s['grid']['held_fraction']:.2f}",
+                     _fraction(s["grid"].get("retracted_fraction")), f"{s['kde_correlation']['spearman_r']:+.3f}",
                      f"{ref['across/forearm']['mean']:.2f}", f"{ref['side_by_side/forearm']['mean']:.2f}",
-                     f"{s['naturalness']['frechet_distance']:.3f}", f"{s['naturalness']['speed_profile_r']:.2f}",
-                     str(paper["grid_mean_accuracy"].get(name, "–"))])
-    _table_page(pdf, "pointing-amp evaluation report",
-                ["system", "grid r_pt", "angle °", "held", "back", "Spearman", "ref. across", "ref. side",
-                 "Fréchet", "speed r", "paper r_pt"], rows,
-                f"Data: {ds['source']} ({ds['num_train']} training, {ds['num_test']} test clips). {ds['note']}\n"
-                f"Grid: {metrics['grid']['points']} points. KDE bandwidth (m): "
-                + ", ".join(f"{k} {v:.3f}" for k, v in metrics["kde_bandwidth_m"].items())
-                + " (paper: lateral {:.2f}, height {:.2f}, depth {:.2f}).".format(*paper["kde_bandwidth_m"])
-                + "\nheld: a still frame exists; back: the pointing wrist ends within "
-                f"{RETRACTED_M * 100:.0f} cm of its start (retracted, as in every clip)."
-                + f"\nReferential: {metrics['referential']['targets']} targets "
-                f"× {metrics['referential']['observers']} simulated observers, forearm ray. The paper's numbers "
-                "come from motion capture we do not have: they are reference points, not results on this data.")
+                     f"{s['naturalness']['frechet_distance']:.3f}", f"{s['naturalness']['speed_profile_r']:.2f}"])
+    header, rows = _drop_constant_columns(["system", "grid r_pt [95 % CI]", "mean angle °", "held", "back",
+                                           "Spearman", "ref. across", "ref. side", "Fréchet", "speed r"], rows)
+    fig = plt.figure(figsize=A4)
+    fig.text(0.04, 0.965, "Systems at a glance", fontsize=14, weight="bold")
+    height = 0.026 * (len(rows) + 1)
+    ax = fig.add_axes([0.03, 0.935 - height, 0.94, height])
+    ax.axis("off")
+    widths = [0.15, 0.2] + [0.65 / (len(header) - 2)] * (len(header) - 2)
+    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths,
+                     bbox=[0, 0, 1, 1])
+    table.auto_set_font_size(False)
+    table.set_fontsize(8)
+    y = 0.935 - height - 0.02
+    note = (f"Data: {ds['source']} ({ds['num_train']} training, {ds['num_test']} test clips). {ds['note']} "
+            f"Grid: {metrics['grid']['points']} points; KDE bandwidth (m) "
+            + ", ".join(f"{k} {v:.3f}" for k, v in metrics["kde_bandwidth_m"].items())
+            + " (paper: lateral {:.2f}, height {:.2f}, depth {:.2f}). ".format(*paper_values["kde_bandwidth_m"])
+            + f"Referential: {metrics['referential']['targets']} targets × {metrics['referential']['observers']} "
+            "simulated observers per position. A column that is the same for every system is left out.")
+    lines = textwrap.wrap(note, 130)
+    fig.text(0.04, y, "\n".join(lines), fontsize=8, va="top", linespacing=1.2)
+    y -= 0.0125 * len(lines) + 0.03
+    fig.text(0.04, y, "Glossary", fontsize=12, weight="bold")
+    y -= 0.022
+    for term, text in GLOSSARY:
+        fig.text(0.04, y, term, fontsize=8.5, weight="bold", va="top")
+        lines = textwrap.wrap(text, 105)
+        fig.text(0.22, y, "\n".join(lines), fontsize=8.5, va="top", linespacing=1.2)
+        y -= 0.0133 * len(lines) + 0.009
+    pdf.savefig(fig)
+    plt.close(fig)
 
 
 def _training_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
@@ -411,7 +490,62 @@ def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: 
     plt.close(fig)
 
 
-REPORT_PAGES = (_summary_page, _training_page, _accuracy_box_page, _targets_page, _density_maps_page,
+VERDICT_COLOURS = {"reproduced": "#1a7f37", "not reproduced": "#b42318", "not comparable": "#6b7280"}
+COLUMNS = ((0.04, 40, "claim"), (0.37, 22, "paper"), (0.56, 38, "ours [95 % CI]"), (0.855, 14, "verdict"))
+"""(x, characters per line, heading) of the verdict table's columns."""
+
+
+def _verdict_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str], study: dict | None = None) -> None:
+    """Page 1: one row per claim of the paper, the paper's value, ours with its interval, the verdict,
+    and the rules that decide it (pointing_task/evaluation/verdicts.py)."""
+    import textwrap
+
+    from pointing_task.evaluation.verdicts import rule_text, verdicts
+
+    rows = verdicts(metrics, study)
+    ds = metrics["dataset"]
+    fig = plt.figure(figsize=A4)
+    fig.text(0.04, 0.965, "Which of the paper's findings hold on this data", fontsize=14, weight="bold")
+    fig.text(0.04, 0.945, f"Data: {ds['source']} ({ds['num_train']} training, {ds['num_test']} test clips), not the "
+             "paper's motion capture: a verdict says whether the paper's pattern holds here.", fontsize=8)
+    line = 0.0118  # one 8-pt line, in figure heights
+    y = 0.915
+    for x, _, heading in COLUMNS:
+        fig.text(x, y, heading, fontsize=8.5, weight="bold")
+    y -= line * 1.3
+    section = None
+    marks = {}
+    for row in rows:
+        if row["section"] != section:
+            section = row["section"]
+            y -= line * 0.4
+            fig.text(0.04, y, section, fontsize=8.5, weight="bold", style="italic")
+            y -= line * 1.1
+        mark = marks.setdefault(row["rule"], "¹²³⁴⁵⁶⁷⁸⁹"[len(marks)])
+        cells = [row["claim"] + mark, row["paper"], row["ours"], row["verdict"]]
+        wrapped = [textwrap.wrap(c, width) or [""] for c, (_, width, _) in zip(cells, COLUMNS)]
+        for (x, _, _), lines, j in zip(COLUMNS, wrapped, range(4)):
+            colour = VERDICT_COLOURS.get(row["verdict"].replace(" (proxy)", ""), "black") if j == 3 else "black"
+            fig.text(x, y, "\n".join(lines), fontsize=8, va="top", color=colour, weight="bold" if j == 3 else None,
+                     linespacing=1.15)
+        y -= line * max(len(w) for w in wrapped) + line * 0.35
+    y -= line * 0.6
+    fig.text(0.04, y, "Rules", fontsize=8.5, weight="bold")
+    y -= line * 1.1
+    for rule, mark in marks.items():
+        lines = textwrap.wrap(f"{mark} {rule_text(rule, study)}", 125)
+        fig.text(0.04, y, "\n".join(lines), fontsize=8, va="top", linespacing=1.15)
+        y -= line * len(lines) + line * 0.3
+    fig.text(0.04, max(y - line, 0.015), textwrap.fill(
+        "Intervals: bootstrap 95 % (percentile, 2000 resamples) over grid points, referential trials or gestures; "
+        "Spearman r: Fisher z. The paper reports means only (its referential interval is derived from them). "
+        "ik is our analytic upper bound, not a paper system. Definitions: the glossary page.", 125),
+        fontsize=7.5, va="top", color="#374151")
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+REPORT_PAGES = (_verdict_page, _summary_page, _training_page, _accuracy_box_page, _targets_page, _density_maps_page,
                 _spearman_page, _referential_page, _motion_quality_page, _speed_profile_page)
 """The evaluation's pages, in order (each ``page(pdf, folder, metrics, grids, systems)``)."""
 
@@ -424,7 +558,9 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
     systems = list(metrics["systems"])
     buf = io.BytesIO()
     with PdfPages(buf) as pdf:
-        for page in REPORT_PAGES:
+        study_summary = _study_summary(Path(study)) if study is not None else None
+        _verdict_page(pdf, folder, metrics, grids, systems, study_summary)
+        for page in REPORT_PAGES[1:]:
             page(pdf, folder, metrics, grids, systems)
         if run is not None:
             _training_curves(pdf, Path(run))

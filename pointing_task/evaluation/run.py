@@ -33,9 +33,12 @@ from pointing_task.evaluation import paper
 from pointing_task.evaluation.accuracy import cylinder_ranges, retracted, spherical_grid
 from pointing_task.evaluation.defaults import GRID_PER_AXIS, OBSERVERS, REFERENTIAL_TARGETS
 from pointing_task.evaluation.density import density_correlation, kde_density
-from pointing_task.evaluation.naturalness import QUALITY_MEASURES, gesture_quality, motion_quality, naturalness
+from pointing_task.evaluation.naturalness import (QUALITY_MEASURES, frechet_ci95, gesture_quality, motion_quality,
+                                                  naturalness)
 from pointing_task.evaluation.referential import CONDITIONS, RAYS, play, sample_trials
+from pointing_task.evaluation.statistics import ci95, paired_comparisons, percentile
 from pointing_task.evaluation.systems import Motion, load_system
+from pointing_task.evaluation.verdicts import verdicts
 
 METRICS = "metrics.json"
 CHUNK = 100  # targets generated at a time (bounds memory: a motion is ~300 frames × 22 keypoints)
@@ -82,9 +85,10 @@ def check_out_folder(out: Path) -> None:
 
 def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, ref_targets: np.ndarray,
                      distractors: np.ndarray, test_targets: np.ndarray, gt_motions: list, seed: int,
-                     observers: int, progress: Callable[[str], None] | None) -> tuple[dict, np.ndarray, np.ndarray]:
-    """One system's grid, referential game and naturalness: its CSVs go to ``tmp``; returns (its metrics,
-    its mean speed profile, GT's)."""
+                     observers: int, progress: Callable[[str], None] | None) -> tuple[dict, np.ndarray, np.ndarray, dict]:
+    """One system's grid, referential game and naturalness: its CSVs go to ``tmp``; returns (its metrics
+    with their bootstrap intervals, its mean speed profile, GT's, its per-item values for the paired
+    comparisons)."""
     t0 = time.perf_counter()
     acc, back, quality = _generate_accuracy(system, grid, progress, f"{system.name} grid")
     t_grid = time.perf_counter() - t0
@@ -107,8 +111,15 @@ def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, r
     ref_df.to_csv(tmp / f"referential_{system.name}.csv", index=False)
     if progress:
         progress(f"{system.name}: referential game done")
-    nat = naturalness(system.generate(test_targets), gt_motions)
+    test_motions = system.generate(test_targets)
+    nat = naturalness(test_motions, gt_motions)
+    nat["ci95"] = {"frechet_distance": frechet_ci95(test_motions, gt_motions, seed=seed)}
     profile, gt_profile = nat.pop("mean_profile"), nat.pop("gt_mean_profile")
+    angles = np.array([a.angle_deg for a in acc])
+    for key, value in game.items():
+        table[key]["ci95"] = ci95(value["per_trial"], seed=seed)
+    # per trial, both observer positions together (the paper's headline referential accuracy)
+    overall = {ray: np.mean([game[f"{c}/{ray}"]["per_trial"] for c in CONDITIONS], axis=0) for ray in RAYS}
     summary = {
         "kind": system.kind,
         "about": system.describe(),
@@ -117,13 +128,39 @@ def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, r
                  "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
                  "held_fraction": float(np.mean([a.held for a in acc])),
                  "retracted_fraction": float(np.mean(back)),
-                 "seconds": t_grid},
+                 "seconds": t_grid,
+                 "ci95": {"mean_r_pt": ci95(r, seed=seed), "mean_angle_deg": ci95(angles, seed=seed),
+                          "median_angle_deg": ci95(angles, np.median, seed=seed),
+                          "retracted_fraction": ci95(np.asarray(back, dtype=float), seed=seed)}},
         "kde_correlation": density_correlation(density, r),
         "referential": table, "referential_seconds": t_ref,
+        "referential_overall": {ray: {"mean": float(v.mean()), "ci95": ci95(v, seed=seed)} for ray, v in overall.items()},
         "naturalness": nat,
-        "motion_quality": motion_quality(quality),
+        "motion_quality": _quality_with_intervals(quality, seed),
     }
-    return summary, profile, gt_profile
+    paired = {"grid_r_pt": r, "grid_angle_deg": angles,
+              "wrist_accel_rms_mps2": np.array([q["wrist_accel_rms_mps2"] for q in quality]),
+              **{f"referential_{ray}": v for ray, v in overall.items()}}
+    return summary, profile, gt_profile, paired
+
+
+def _quality_with_intervals(quality: list[dict], seed: int) -> dict:
+    """:func:`motion_quality` with a bootstrap 95 % interval of each summary (``ci95``: mean, median, p95)."""
+    out = motion_quality(quality)
+    for key, summary in out.items():
+        v = np.array([q[key] for q in quality])
+        summary["ci95"] = {"mean": ci95(v, seed=seed), "median": ci95(v, np.median, seed=seed),
+                           "p95": ci95(v, percentile(95), seed=seed)}
+    return out
+
+
+COMPARED = ("grid_r_pt", "grid_angle_deg", "wrist_accel_rms_mps2") + tuple(f"referential_{ray}" for ray in RAYS)
+"""The measures compared between every pair of systems (paired by grid point or referential trial)."""
+
+
+def comparisons(paired: dict[str, dict]) -> dict:
+    """{measure: paired_comparisons over the systems} from {system: {measure: per-item values}}."""
+    return {m: paired_comparisons({name: values[m] for name, values in paired.items()}) for m in COMPARED}
 
 
 def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.PathLike = DEFAULT_DATASET,
@@ -150,8 +187,9 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
         pd.DataFrame(train, columns=list("xyz")).to_csv(tmp / "train_targets.csv", index=False)
         pd.DataFrame(test_targets, columns=list("xyz")).to_csv(tmp / "test_targets.csv", index=False)
         summaries, profiles = {}, {}
+        paired = {}
         for system in built:
-            summaries[system.name], profiles[system.name], profiles["gt"] = _evaluate_system(
+            summaries[system.name], profiles[system.name], profiles["gt"], paired[system.name] = _evaluate_system(
                 system, tmp, grid, density, ref_targets, distractors, test_targets, gt_motions, seed, observers,
                 progress)
         pd.DataFrame(profiles).to_csv(tmp / "profiles.csv", index=False)
@@ -169,9 +207,11 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
                             "rays": list(RAYS), "cylinder": ranges, "seed": seed},
             "clips_motion_quality": motion_quality([gesture_quality(Motion.from_clip(c)) for c in ds.split("train")]),
             "systems": summaries,
+            "comparisons": comparisons(paired),
             "paper": {"grid_mean_accuracy": paper.GRID_MEAN_ACCURACY, "spearman_kde": paper.SPEARMAN_KDE,
                       "referential_vr": paper.REFERENTIAL_VR, "kde_bandwidth_m": paper.SCOTT_BANDWIDTH},
         }
+        metrics["verdicts"] = verdicts(metrics)  # without a study: naturalness by the objective proxy
         (tmp / METRICS).write_text(json.dumps(metrics, indent=1) + "\n")
         replace_folder(tmp, out)
     finally:

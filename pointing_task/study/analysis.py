@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.stats import wilcoxon
 
 from motions.clip import replace_folder, staging_folder
+from pointing_task.evaluation.statistics import ci95, holm, signed_rank  # noqa: F401  (re-exported)
 from pointing_task.study.store import StudyStore
 
 ALPHA = 0.01
@@ -40,31 +40,6 @@ FIGURES = ("study_results.png", "study_views.png")
 
 class StudyAnalysisError(ValueError):
     """A database that cannot be analysed (missing, empty)."""
-
-
-def holm(pvalues: list[float] | np.ndarray) -> np.ndarray:
-    """Holm–Bonferroni adjusted p-values (step-down, monotone, capped at 1), in the input order.
-
-    With sorted p_(1) ≤ … ≤ p_(m): adj_(i) = max over j ≤ i of min(1, (m − j + 1) · p_(j)).
-    """
-    p = np.asarray(pvalues, dtype=float)
-    m = len(p)
-    order = np.argsort(p, kind="stable")
-    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
-    out = np.empty(m)
-    out[order] = adjusted
-    return out
-
-
-def signed_rank(a: np.ndarray, b: np.ndarray) -> tuple[float, float, int]:
-    """Wilcoxon signed-rank test of paired samples: (statistic, p, n pairs). p = 1 when every difference is 0."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    keep = ~(np.isnan(a) | np.isnan(b))
-    a, b = a[keep], b[keep]
-    if len(a) == 0 or np.all(a == b):
-        return float("nan"), 1.0, int(len(a))
-    res = wilcoxon(a, b, zero_method="wilcox")
-    return float(res.statistic), float(res.pvalue), int(len(a))
 
 
 def load_answers(db: str | os.PathLike) -> tuple[pd.DataFrame, int]:
@@ -191,7 +166,9 @@ def analyze(db: str | os.PathLike, out: str | os.PathLike, alpha: float = ALPHA)
         per_system[s] = {"participants": int(m.participant_id.nunique()),
                          "accuracy_mean": float(m.accuracy.mean()), "accuracy_sd": float(m.accuracy.std()),
                          "naturalness_mean": float(m.naturalness.mean()),
-                         "naturalness_sd": float(m.naturalness.std())}
+                         "naturalness_sd": float(m.naturalness.std()),
+                         "ci95": {"accuracy": ci95(m.accuracy.to_numpy()),
+                                  "naturalness": ci95(m.naturalness.to_numpy())}}
     summary = {"format": "pointing-amp-study-analysis", "db": str(db), "alpha": alpha, "design": design,
                "participants": int(answers.participant_id.nunique()), "answers": int(len(answers)),
                "incomplete_participants_left_out": incomplete,

@@ -8,10 +8,10 @@ experiment:
   warmup_steps: 200
   min_learning_rate: 0.0001
   validate_every: 100
+  validation_targets: 64
   patience: 0
   threads: 2
   temperature: 1.0
-  select_by: val_r_pt
   moglow:
     flow_steps: 8
     hidden: 128
