@@ -285,7 +285,7 @@ def _add_evaluation_size_args(p: argparse.ArgumentParser) -> None:
 
 def _add_run_commands(sub) -> None:
     """tasks, train, main, point, ship."""
-    from motions.dataset import DEFAULT_DATASET
+    from motions.paths import DEFAULT_DATASET
 
     p = sub.add_parser("tasks", help="list the registered pointing tasks")
     p.add_argument("--dataset", default=str(DEFAULT_DATASET), help="dataset folder (default: the shipped one)")
@@ -329,7 +329,7 @@ def _add_run_commands(sub) -> None:
 
 def _add_evaluation_commands(sub) -> None:
     """eval, report, render."""
-    from motions.dataset import DEFAULT_DATASET
+    from motions.paths import DEFAULT_DATASET
 
     p = sub.add_parser("eval", help="evaluate systems: grid accuracy, KDE correlation, referential game, naturalness")
     p.add_argument("--systems", nargs="+", required=True, help="system names (e.g. gt_nn ik)")
@@ -393,7 +393,7 @@ def _add_data_commands(data) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from experiments.study_cli import add_study_parser
 
-    parser = argparse.ArgumentParser(prog="pointing", description="pointing-amp: pointing gestures with AMP")
+    parser = OneLineParser(prog="pointing", description="pointing-amp: pointing gestures with AMP")
     sub = parser.add_subparsers(dest="command", required=True)
     data = sub.add_parser("data", help="motion data: generate, import, inspect").add_subparsers(
         dest="data_command", required=True)
@@ -404,33 +404,58 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+USER_ERRORS = ("motions.bvh:BVHError", "motions.clip:ClipFormatError", "pointing_task.clusters:ClusterError",
+               "pointing_task.registry:TaskError", "pointing_task.config:TargetError",
+               "pointing_task.evaluation.render:RenderError", "pointing_task.evaluation.report:ReportError",
+               "pointing_task.study.analysis:StudyAnalysisError", "pointing_task.study.store:StudyStoreError",
+               "pointing_task.study.stimuli:StimuliError")
+"""Exceptions that are the user's input, not a bug (module:class). They are looked up only in modules
+already imported (an exception of a module never imported cannot have been raised), so that the CLI
+does not import them all to start: ``pointing --help`` stays fast."""
+
+
+def is_user_error(error: BaseException) -> bool:
+    """Whether ``error`` gets the one-line message and exit 2 (bad input), rather than a traceback."""
+    if isinstance(error, (CommandError, ExperimentError, FileExistsError, FileNotFoundError, PermissionError,
+                          NotADirectoryError, IsADirectoryError)):
+        return True
+    for spec in USER_ERRORS:
+        module, name = spec.split(":")
+        if module in sys.modules and isinstance(error, getattr(sys.modules[module], name)):
+            return True
+    return False
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors as one line, ``pointing: error: <command>: <message>``, exit 2 (usage on --help only)."""
+
+    def error(self, message: str):
+        command = self.prog.split(" ", 1)[1] + ": " if " " in self.prog else ""
+        print(f"pointing: error: {command}{message} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(EXIT_USAGE)
+
+
 def main(argv: list[str] | None = None) -> int:
-    from motions.bvh import BVHError
-    from motions.clip import ClipFormatError
-    from pointing_task.clusters import ClusterError
-    from pointing_task.registry import TaskError
-    from pointing_task.config import TargetError
-    from pointing_task.evaluation.render import RenderError
-    from pointing_task.evaluation.report import ReportError
-    from pointing_task.study.analysis import StudyAnalysisError
-    from pointing_task.study.store import StudyStoreError
-    from pointing_task.study.stimuli import StimuliError
-
     args = build_parser().parse_args(argv)
-    import torch
+    if "torch" in sys.modules or args.command in TORCH_COMMANDS:
+        import torch
 
-    torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
+        torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
     try:
         args.func(args)
-    except (CommandError, ExperimentError, TaskError, ClipFormatError, BVHError, ClusterError, TargetError, RenderError, ReportError,
-            StudyAnalysisError, StudyStoreError, StimuliError, FileExistsError, FileNotFoundError, PermissionError,
-            NotADirectoryError, IsADirectoryError) as e:
-        print(f"pointing: error: {e}", file=sys.stderr)
-        return EXIT_USAGE
     except KeyboardInterrupt:  # Ctrl-C: one line; outputs are written to temporary names, so nothing is half-done
         print("pointing: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as e:
+        if not is_user_error(e):
+            raise
+        print(f"pointing: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
     return 0
+
+
+TORCH_COMMANDS = ("train", "main", "point", "eval", "render", "study")
+"""Commands that run torch: its threads are set to 1 before they start."""
 
 
 if __name__ == "__main__":

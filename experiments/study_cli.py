@@ -92,7 +92,7 @@ def cmd_analyze(args: argparse.Namespace) -> None:
 
 def add_study_parser(sub) -> None:
     """Register ``pointing study`` and its subcommands on the main parser's subparsers."""
-    from pointing_task.study.stimuli import PAPER_SYSTEMS
+    from pointing_task.evaluation.paper import PAPER_SYSTEMS
 
     study = sub.add_parser("study", help="the perceptual study: stimuli, server, simulated participants, analysis")
     cmds = study.add_subparsers(dest="study_command", required=True)

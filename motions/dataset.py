@@ -10,13 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
+from motions.paths import DEFAULT_DATASET  # noqa: F401  (re-exported: the shipped dataset)
 from motions.clip import (Clip, ClipFormatError, atomic_write_bytes, load_clip, replace_folder, save_clip,
                           staging_folder)
 
 MANIFEST = "manifest.json"
 SPLITS = ("train", "test")
-DEFAULT_DATASET = Path(__file__).resolve().parent / "synthetic"
-"""The shipped synthetic dataset (``pointing data synth --seed 0``)."""
 
 
 @dataclasses.dataclass

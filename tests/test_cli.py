@@ -151,3 +151,16 @@ def test_a_yaml_of_the_wrong_type_leaves_no_run_folder(tmp_path, text):
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and str(bad) in lines[0], r.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_usage_error_is_one_line_and_the_parser_loads_nothing_heavy():
+    r = pointing("point", "a", "b", "c")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("pointing: error: point: argument X"), r.stderr
+    r = pointing("data", "synth")  # a missing required option: one line too, naming the subcommand
+    assert r.returncode == 2 and r.stderr.strip().startswith("pointing: error: data synth: ") and r.stderr.count("\n") == 1
+    # --help and usage errors import neither numpy, torch, mujoco nor matplotlib (benchmarks/cli_startup.py times it)
+    probe = ("import sys; from experiments.cli import build_parser; build_parser(); "
+             "print(sorted(m for m in ('numpy', 'torch', 'mujoco', 'matplotlib', 'scipy') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr

@@ -5,8 +5,16 @@ metric); the 1000-point spherical grid; KDE density vs accuracy (Spearman); a si
 game; objective naturalness; ``evaluate`` writes it all; ``report`` turns it into a PDF.
 """
 
-from pointing_task.evaluation.accuracy import Accuracy, pointing_accuracy, spherical_grid
-from pointing_task.evaluation.systems import Motion, System, list_systems, load_system, register_system
+import importlib
 
-__all__ = ["Accuracy", "Motion", "System", "list_systems", "load_system", "pointing_accuracy", "register_system",
-           "spherical_grid"]
+_EXPORTS = {"Accuracy": "accuracy", "pointing_accuracy": "accuracy", "spherical_grid": "accuracy",
+            "Motion": "systems", "System": "systems", "list_systems": "systems", "load_system": "systems",
+            "register_system": "systems"}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    """The package's names, imported on first use (``import pointing_task.evaluation.defaults`` stays light)."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)

@@ -23,3 +23,5 @@ NATURALNESS_MOS = {  # VR perceptual test, stage 1: naturalness MOS on 1–5 (te
 VR_PARTICIPANTS = 39
 VR_REFERENTIAL_TRIALS = 10
 """Stage-2 trials per participant and system (the paper's design; ours by default too)."""
+PAPER_SYSTEMS = ("amp_pfnn_8", "amp_base", "gt_nn", "moglow")
+"""The systems of the paper's perceptual study."""

@@ -28,13 +28,12 @@ from motions.humanoid import keypoint_names
 from motions.kinematics import full_body_kinematics
 from pointing_task.evaluation.accuracy import cylinder_ranges
 from pointing_task.evaluation.referential import CONDITIONS, observer_eye, sample_trials
+from pointing_task.evaluation.paper import PAPER_SYSTEMS  # noqa: F401  (re-exported: the paper's VR study systems)
 from pointing_task.evaluation.systems import Motion, load_system
 
 STIMULI_FORMAT = "pointing-amp-stimuli"
 STIMULI_VERSION = 1
 MANIFEST = "manifest.json"
-PAPER_SYSTEMS = ("amp_pfnn_8", "amp_base", "gt_nn", "moglow")
-"""The four systems of the paper's VR study (AMP-pfnn, AMP-base, GT-nn, MoGlow)."""
 EXPORT_FPS = 30.0
 BONES = (("pelvis", "spine"), ("spine", "chest"), ("chest", "neck"), ("neck", "head"),
          ("chest", "right_shoulder"), ("right_shoulder", "right_elbow"), ("right_elbow", "right_wrist"),
