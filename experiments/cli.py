@@ -261,7 +261,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     from experiments.kinds import experiment_kind
 
     exp = load_experiment(args.experiment, args.set)
-    for facts in experiment_kind(exp).train(exp, args.out, resume=args.resume):
+    for facts in experiment_kind(exp).train(exp, args.out, resume=args.resume, verbose=args.verbose):
         if "steps" in facts:  # MoGlow
             kept = facts["kept"]
             print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min; kept step {facts['best_step']}: "
@@ -297,6 +297,8 @@ def _add_run_commands(sub) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key, dotted (e.g. --set iterations=50 --set env.goal_gate=hold)")
     p.add_argument("--resume", help="a run folder (one task, or the experiment folder) to continue")
+    p.add_argument("--verbose", action="store_true",
+                   help="also show rsl-rl's model dumps and per-iteration tables (default: a progress bar)")
     p.add_argument("--out", default="runs", help="runs folder (default runs/)")
     p.set_defaults(func=cmd_train)
 

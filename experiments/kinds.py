@@ -36,8 +36,10 @@ class ExperimentKind:
         """The checked experiment dict of a raw YAML mapping (``model`` removed)."""
         raise NotImplementedError
 
-    def train(self, exp: dict, out: str | os.PathLike, resume: str | os.PathLike | None = None) -> list[dict]:
-        """Train (or continue) the run ``out/<name>``; the train.json facts of what was trained."""
+    def train(self, exp: dict, out: str | os.PathLike, resume: str | os.PathLike | None = None,
+              verbose: bool = False) -> list[dict]:
+        """Train (or continue) the run ``out/<name>``; the train.json facts of what was trained
+        (``verbose``: the learner's own per-iteration output too)."""
         raise NotImplementedError
 
     def finished(self, folder: str | os.PathLike, exp: dict) -> bool:
@@ -75,10 +77,10 @@ class AMPExperiment(ExperimentKind):
 
         return load_amp_experiment(raw, where)
 
-    def train(self, exp, out, resume=None):
+    def train(self, exp, out, resume=None, verbose=False):
         from experiments.train import train_experiment
 
-        return train_experiment(exp, out, resume=resume)
+        return train_experiment(exp, out, resume=resume, verbose=verbose)
 
     def finished(self, folder, exp):
         from experiments.amp_config import task_ids
@@ -99,7 +101,7 @@ class MoGlowExperiment(ExperimentKind):
 
         return load_moglow_experiment({**raw, "model": self.model}, where)
 
-    def train(self, exp, out, resume=None):
+    def train(self, exp, out, resume=None, verbose=False):
         from experiments.moglow_train import train_moglow
 
         return [train_moglow(exp, out, resume=resume)]

@@ -11,13 +11,16 @@ most one save interval. Collection runs on one torch thread, the update on ``upd
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import io
 import json
+import logging
 import os
 import shutil
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import torch
@@ -239,8 +242,29 @@ def iterations_done(run: Path) -> int:
     return int(ckpts[-1].stem.split("_")[1]) + 1 if ckpts else 0
 
 
-def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict:
+def _quiet(verbose: bool):
+    """rsl-rl's model dumps, per-iteration tables and the ONNX exporter's messages: shown with
+    ``verbose``, else dropped (the progress bar on stderr and the summary line stay)."""
+    if verbose:
+        return contextlib.nullcontext()
+    stack = contextlib.ExitStack()
+    stack.enter_context(contextlib.redirect_stdout(stack.enter_context(open(os.devnull, "w"))))
+    stack.enter_context(warnings.catch_warnings())
+    warnings.simplefilter("ignore")
+    onnx = logging.getLogger("torch.onnx")  # the exporter logs "torchvision is not installed" lines
+    level = onnx.level
+    onnx.setLevel(logging.ERROR)
+    stack.callback(onnx.setLevel, level)
+    return stack
+
+
+def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, verbose: bool = False) -> dict:
     """Train (or continue) one policy up to ``exp["iterations"]`` in all; return its train.json facts."""
+    with _quiet(verbose):
+        return _train_task(exp, task_id, run, resume)
+
+
+def _train_task(exp: dict, task_id: str, run: Path, resume: bool) -> dict:
     from tqdm import tqdm
 
     from pointing_task import make_vec_env
@@ -311,17 +335,17 @@ def train_task(exp: dict, task_id: str, run: Path, resume: bool = False) -> dict
     return facts
 
 
-def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = None) -> list[dict]:
+def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = None, verbose: bool = False) -> list[dict]:
     """Train every policy of the experiment under ``out/<name>/``. ``resume`` (the experiment folder, or
     one task's) continues each unfinished policy from its newest checkpoint up to ``iterations`` in all:
     a policy that has them is kept as it is, one with no checkpoint yet starts."""
     root = Path(out) / exp["name"]
     tasks = task_ids(exp)
     if resume is None:
-        return [train_task(exp, t, root / t) for t in tasks]
+        return [train_task(exp, t, root / t, verbose=verbose) for t in tasks]
     resume = Path(resume)
     if resume.name in tasks:
-        return [train_task(exp, resume.name, resume, resume=True)]
+        return [train_task(exp, resume.name, resume, resume=True, verbose=verbose)]
     if not resume.is_dir():
         raise ExperimentError(f"{resume}: no such run folder to resume")
     todo = [t for t in tasks if iterations_done(resume / t) < exp["iterations"]
@@ -332,7 +356,7 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
     facts = []
     for t in tasks:
         if t in todo:
-            facts.append(train_task(exp, t, resume / t, resume=iterations_done(resume / t) > 0))
+            facts.append(train_task(exp, t, resume / t, resume=iterations_done(resume / t) > 0, verbose=verbose))
         else:
             facts.append(json.loads((resume / t / "train.json").read_text()))
     return facts

@@ -104,6 +104,8 @@ def smoke_runs(tmp_path_factory):
     cmd = [sys.executable, "-m", "experiments.cli", "train", str(smoke), "--out", str(root)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
+    # quiet by default: the progress bar and a summary, not rsl-rl's tables or the exporter's log
+    assert "Iteration time" not in r.stdout and "torchvision" not in r.stderr and "3 iterations" in r.stdout
     run = root / "smoke" / "Pointing-All-v0"
     first = root / "first" / "smoke"
     shutil.copytree(root / "smoke", first)

@@ -70,7 +70,7 @@ def test_actnorm_initialises_to_unit_variance_and_lu_is_orthogonal_at_start():
     flat = y.reshape(-1, 5)
     np.testing.assert_allclose(flat.mean(0).detach().numpy(), 0.0, atol=1e-5)
     np.testing.assert_allclose(flat.std(0).detach().numpy(), 1.0, atol=1e-4)
-    assert float(logdet[0]) == pytest.approx(7 * float(norm.logs.sum()))
+    assert float(logdet[0].detach()) == pytest.approx(7 * float(norm.logs.sum().detach()))
     w = InvertibleLinearLU(5, torch.Generator().manual_seed(0)).weight()
     np.testing.assert_allclose((w @ w.T).detach().numpy(), np.eye(5), atol=1e-5)
 

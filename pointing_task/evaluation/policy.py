@@ -13,6 +13,7 @@ import contextlib
 import copy
 import io
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -35,8 +36,10 @@ def _full_body_qpos(env, qpos: np.ndarray) -> np.ndarray:
     return out
 
 
-def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None) -> list[Motion]:
-    """Roll the policy out for every target in parallel (``env.num_envs == len(targets)``)."""
+def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None,
+                    progress: Callable[[float], None] | None = None) -> list[Motion]:
+    """Roll the policy out for every target in parallel (``env.num_envs == len(targets)``);
+    ``progress(fraction done)`` after each quarter of the steps."""
     obs = env.reset_to(targets)
     limit = env.episode_steps
     steps = int(limit.max())
@@ -51,6 +54,8 @@ def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None) -
         env.advance(actions)
         keypoints[t + 1], qpos[t + 1] = env.site_positions[:, site_ids], env.qpos
         obs = env.get_observations()
+        if progress is not None and (t + 1) % max(1, steps // 4) == 0 and t + 1 < steps:
+            progress((t + 1) / steps)
     hands = env.clip_hands
     return [Motion(keypoints[:limit[i] + 1, i].copy(), tuple(names), env.cfg.control_hz, hand or hands[i],
                    _full_body_qpos(env, qpos[:limit[i] + 1, i])) for i in range(env.num_envs)]
@@ -127,6 +132,8 @@ class PolicySystem(System):
         exp = yaml.safe_load((self.tasks[expected[0]] / "config.yaml").read_text())["experiment"]
         self.num_clusters = exp["clusters"]
         self._policies: dict = {}
+        self.progress: Callable[[str], None] | None = None
+        """If set, called with a line of progress while :meth:`generate` rolls the policies out."""
 
     def describe(self) -> dict:
         """The run folder and, per policy, its training facts (train.json: iterations, samples, time, commit)."""
@@ -148,7 +155,8 @@ class PolicySystem(System):
         else:
             labels = np.atleast_1d(nearest_cluster(targets, self.num_clusters))
         out: list[Motion | None] = [None] * len(targets)
-        for k in np.unique(labels):
+        clusters = np.unique(labels)
+        for n, k in enumerate(clusters, start=1):
             task = cluster_task_id(int(k), "natural" if self.num_clusters == "natural" else int(self.num_clusters))
             if task not in self.tasks:
                 raise FileNotFoundError(f"{self.run}: no policy for {task}")
@@ -156,6 +164,11 @@ class PolicySystem(System):
             env = task_env(self.tasks[task], len(idx))  # sized to the targets
             if task not in self._policies:  # one load per policy
                 self._policies[task] = load_actor(self.tasks[task], env)
-            for i, motion in zip(idx, rollout_motions(self._policies[task], env, targets[idx])):
+            label = f"policy {n}/{len(clusters)} ({len(idx)} targets)"
+            report = None if self.progress is None else (lambda fraction, label=label: self.progress(
+                f"{label} {fraction:.0%}"))
+            for i, motion in zip(idx, rollout_motions(self._policies[task], env, targets[idx], progress=report)):
                 out[i] = motion
+            if self.progress is not None:
+                self.progress(f"{label} done")
         return out

@@ -49,6 +49,8 @@ def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], No
     quality (naturalness.gesture_quality)."""
     rows, back, quality = [], [], []
     step = len(targets) if system.kind == "physics" else CHUNK  # physics: every target a parallel env
+    if progress and hasattr(system, "progress"):  # a physics system reports its rollouts
+        system.progress = lambda message: progress(f"{label}: {message}")
     for start in range(0, len(targets), step):
         chunk = targets[start:start + step]
         for motion, target in zip(system.generate(chunk), chunk):
