@@ -251,6 +251,8 @@ def test_eval_report_and_render_end_to_end(tmp_path):
 
     frames = iio.imread(tmp_path / "g.mp4")
     assert frames.ndim == 4 and frames.shape[0] >= 20 and frames.shape[1:] == (240, 320, 3) and frames.std() > 5
+    red = (frames[..., 0] > 150) & (frames[..., 1] < 80) & (frames[..., 2] < 80)  # the target ball
+    assert red.reshape(len(frames), -1).sum(1).min() >= 10  # in view in every frame, with the character
     bad = [("eval", "--systems", "nope", "--out", tmp_path / "x"),
            ("report", tmp_path, "--out", tmp_path / "r.pdf"),
            ("render", "ik", "--target", 0, 0, -5, "--out", tmp_path / "bad.mp4")]
@@ -272,3 +274,27 @@ def test_training_cells_of_the_report():
     for f, acc in zip(amp, (0.71, 0.85, 0.9, 0.6)):  # train.json since session 6: the discriminator at the kept iteration
         f["kept"] = {"amp_acc_policy": acc, "amp_acc_expert": 0.8}
     assert _training_cells(amp)[3] == "0.60–0.90 / 0.80"
+
+
+def test_the_video_camera_frames_the_character_and_the_ball():
+    import mujoco
+
+    from pointing_task.evaluation.render import framing_camera
+
+    model = mujoco.MjModel.from_xml_string("<mujoco><visual><global offwidth='320' offheight='240'/></visual>"
+                                           "<worldbody/></mujoco>")
+    data = mujoco.MjData(model)
+    scene = mujoco.MjvScene(model, maxgeom=10)
+    for target in ([2.0, -0.5, 1.4], [1.5, 1.2, 0.6], [3.2, 0.0, 2.3], [1.8, -1.4, 1.9]):
+        cam = framing_camera(np.array(target), 320, 240)
+        mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, cam, mujoco.mjtCatBit.mjCAT_ALL, scene)
+        eye = np.mean([scene.camera[i].pos for i in range(2)], axis=0)
+        forward = np.mean([scene.camera[i].forward for i in range(2)], axis=0)
+        up = np.mean([scene.camera[i].up for i in range(2)], axis=0)
+        right = np.cross(forward, up)
+        half_v = np.tan(np.radians(45.0) / 2)
+        half_h = half_v * 320 / 240
+        for point in ([0, 0, 0.0], [0, 0, 1.9], target):  # the feet, the head, the ball: inside the frame
+            d = np.asarray(point) - eye
+            depth = d @ forward
+            assert depth > 0.5 and abs(d @ right / depth) < half_h and abs(d @ up / depth) < half_v, (target, point)
