@@ -112,25 +112,93 @@ def read_curves(folder: Path, every: int = 1) -> pd.DataFrame:
 
 
 def _training_curves(pdf, run: Path) -> None:
-    """One page of training scalars; every policy of the run (one per cluster) is a line."""
+    """One page of a training folder's scalars (``--run``): every policy (one per cluster) is a line;
+    panels whose values never change are left out."""
     folders = sorted({e.parent for e in run.rglob("events.out.tfevents.*")} | {c.parent for c in run.rglob(CURVES)})
     if not folders:
         raise ReportError(f"{run} has no training curves (TensorBoard events or {CURVES})")
     series = [(folder.name, read_curves(folder)) for folder in folders]
-    tags = list(series[0][1].columns)[:12]
+    tags = [t for t in series[0][1].columns if any(t in tab and tab[t].dropna().nunique() > 1 for _, tab in series)]
+    tags = tags[:12] or list(series[0][1].columns)[:1]
     fig, axes = plt.subplots(4, 3, figsize=A4)
     for ax, tag in zip(axes.ravel(), tags):
         for name, table in series:
             if tag in table:
                 col = table[tag].dropna()
                 ax.plot(col.index, col.values, lw=0.8, label=name)
-        ax.set_title(tag, fontsize=7)
-        ax.tick_params(labelsize=6)
+        ax.set_title(tag, fontsize=8)
+        ax.set_xlabel("iteration", fontsize=7)
+        ax.tick_params(labelsize=7)
     for ax in axes.ravel()[len(tags):]:
         ax.axis("off")
     if len(series) > 1:
-        axes.ravel()[0].legend(fontsize=4)
+        axes.ravel()[0].legend(fontsize=6)
     fig.suptitle(f"Training curves: {run.name} ({len(series)} polic{'y' if len(series) == 1 else 'ies'})")
+    fig.tight_layout()
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+CURVE_PANELS = (  # (title, tags, y label): the panels of a system's training page, those it has
+    ("validation gestures", ("Validation/mean_r_pt", "Validation/score"), "r_pt / score"),
+    ("retracted at the end", ("Validation/retracted_fraction",), "fraction"),
+    ("discriminator accuracy", ("Loss/amp_acc_policy", "Loss/amp_acc_expert"), "accuracy"),
+    ("rewards per step", ("/amp/task_reward", "/amp/style_reward"), "reward"),
+    ("pointing angle in training", ("/env/pointing_angle_deg",), "degrees"),
+    ("likelihood (MoGlow)", ("Validation/train_nll_bits", "Validation/test_nll_bits"), "bits / frame"),
+)
+
+
+def _system_runs(metrics: dict) -> dict[str, Path]:
+    """{system: its training run folder} for the evaluated systems whose run is on disk."""
+    runs = {}
+    for name, s in metrics["systems"].items():
+        run = (s.get("about") or {}).get("run")
+        if run and Path(run).is_dir():
+            runs[name] = Path(run)
+    return runs
+
+
+def _system_training_page(pdf, name: str, run: Path, facts: dict) -> None:
+    """A trained system's curves against samples (bottom axis) and minutes (top axis), one line per
+    policy; only the panels the run logged, and that change."""
+    folders = sorted({e.parent for e in run.rglob("events.out.tfevents.*")} | {c.parent for c in run.rglob(CURVES)})
+    series = [(f.name if f != run else name, read_curves(f), facts.get(f.name if f != run else "moglow", {}))
+              for f in folders]
+    panels = [(title, [t for t in tags if any(t in tab and tab[t].dropna().nunique() > 1 for _, tab, _ in series)],
+               ylabel) for title, tags, ylabel in CURVE_PANELS]
+    panels = [p for p in panels if p[1]]
+    if not panels:
+        return
+    fig, axes = plt.subplots(3, 2, figsize=A4)
+    for ax, (title, tags, ylabel) in zip(axes.ravel(), panels):
+        minutes = []
+        for label, table, train in series:
+            steps = train.get("iterations") or train.get("steps") or (table.index.max() + 1)
+            per_step = train.get("samples", steps) / max(steps, 1)
+            minutes.append(train.get("seconds", 0.0) / 60 / max(steps, 1))
+            for tag, style in zip(tags, ("-", "--")):
+                if tag in table:
+                    col = table[tag].dropna()
+                    ax.plot(col.index * per_step / 1e6, col.values, style, lw=0.9,
+                            label=f"{label}: {tag.rsplit('/', 1)[-1]}" if len(series) <= 3 else None)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("samples (millions; MoGlow: windows)", fontsize=7.5)
+        ax.set_ylabel(ylabel, fontsize=7.5)
+        ax.tick_params(labelsize=7)
+        if len(series) <= 3:
+            ax.legend(fontsize=6)
+        rate = float(np.mean(minutes)) if minutes else 0.0
+        if rate > 0:
+            top = ax.secondary_xaxis("top", functions=(lambda x, r=rate, p=per_step: x * 1e6 / p * r,
+                                                       lambda m, r=rate, p=per_step: m / r * p / 1e6))
+            top.set_xlabel("minutes (mean over policies)", fontsize=7)
+            top.tick_params(labelsize=6.5)
+    for ax in axes.ravel()[len(panels):]:
+        ax.axis("off")
+    n = len(series)
+    fig.suptitle(f"Training: {name} ({n} polic{'y' if n == 1 else 'ies'}"
+                 f"{'; one line per cluster' if n > 3 else ''}, dashed: the second quantity)", fontsize=11)
     fig.tight_layout()
     pdf.savefig(fig)
     plt.close(fig)
@@ -562,6 +630,8 @@ def build_report(folder: str | os.PathLike, out: str | os.PathLike, run: str | o
         _verdict_page(pdf, folder, metrics, grids, systems, study_summary)
         for page in REPORT_PAGES[1:]:
             page(pdf, folder, metrics, grids, systems)
+        for name, folder in _system_runs(metrics).items():
+            _system_training_page(pdf, name, folder, metrics["systems"][name].get("about", {}).get("policies", {}))
         if run is not None:
             _training_curves(pdf, Path(run))
         if study is not None:
