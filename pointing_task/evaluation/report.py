@@ -295,12 +295,13 @@ def _discriminator_cell(facts: list[dict]) -> str:
     return f"{span('amp_acc_policy')} / {span('amp_acc_expert')}"
 
 
-def _motion_quality_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
-    """The motion-quality table: each measure over the grid's gestures, beside GT-NN's and the clips'."""
+def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
+    """The motion-quality table (heading, header, rows, note): each measure over the grid's gestures,
+    beside GT-NN's and the clips'."""
     clips = metrics.get("clips_motion_quality")
     quality = {n: metrics["systems"][n].get("motion_quality") for n in systems}
     if clips is None or not all(quality.values()):
-        return  # an evaluation folder from before these measures existed
+        return None  # an evaluation folder from before these measures existed
     gt = quality.get("gt_nn")
 
     def ratio(name: str, measure: str, stat: str) -> str:
@@ -318,9 +319,9 @@ def _motion_quality_page(pdf, folder: Path, metrics: dict, grids: dict, systems:
                      f"{q['peak_wrist_speed_mps']['p95']:.2f}",
                      f"{q['peak_wrist_speed_mps']['p95'] / clips['peak_wrist_speed_mps']['max']:.2f}×",
                      f"{q['free_arm_excursion_m']['p95'] * 100:.1f}", f"{q['high_frequency_power']['mean']:.1%}"])
-    _table_page(pdf, "Motion quality over the grid's gestures (chatter, jerk, free arm)",
-                ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz"],
-                rows,
+    return ("Motion quality over the grid's gestures (chatter, jerk, free arm)",
+            ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz"],
+            rows,
                 "Every gesture resampled to 30 fps. accel RMS: the pointing wrist's second differences, median "
                 "over gestures (m/s²). peak speed: its largest forward-difference speed, 95th percentile over "
                 "gestures (m/s), against the fastest training clip. free arm: the non-pointing wrist's largest "
@@ -413,8 +414,9 @@ def _summary_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[s
     plt.close(fig)
 
 
-def _training_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
-    """How each physics system was made: iterations, kept iterations, samples, discriminator, time."""
+def _training_table(metrics: dict, systems: list[str]) -> tuple | None:
+    """How each trained system was made (heading, header, rows, note): iterations, kept iterations,
+    samples, discriminator, time."""
     rows = []
     for name in systems:
         pol = metrics["systems"][name].get("about", {}).get("policies")
@@ -424,10 +426,10 @@ def _training_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[
             rows.append([name, str(len(facts)), *_training_cells(facts),
                          f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}",
                          commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
-    if rows:
-        _table_page(pdf, "Trained policies (how each physics system was made)",
-                    ["system", "policies", "iterations", "kept", "samples", "D acc pol / exp", "train min",
-                     "commit"], rows,
+    if not rows:
+        return None
+    return ("Trained systems (how each was made)",
+            ["system", "policies", "iterations", "kept", "samples", "D acc pol / exp", "train min", "commit"], rows,
                     "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
                     "kept: the iteration (MoGlow: step) each policy keeps, its best validation (a range over "
                     "more than three policies). samples: env steps (AMP) or 6 s training windows drawn (MoGlow). "
@@ -437,18 +439,30 @@ def _training_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[
                     "more); see train.json beside each policy.")
 
 
+def _training_and_motion_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The trained systems' facts and every system's motion quality, on one page."""
+    tables = [t for t in (_training_table(metrics, systems), _motion_quality_table(metrics, systems)) if t]
+    if tables:
+        _tables_page(pdf, "How the systems were made, and how they move", tables)
+
+
 def _accuracy_box_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
     """The distribution of r_pt over the grid per system, the paper's means as stars."""
     paper = metrics["paper"]
     fig, ax = plt.subplots(figsize=(8.27, 5.5))
     ax.boxplot([grids[n]["r_pt"] for n in systems], tick_labels=systems, showfliers=True)
     ax.tick_params(axis="x", labelrotation=25)
+    starred = False
     for i, n in enumerate(systems, start=1):
         if n in paper["grid_mean_accuracy"]:
-            ax.plot(i, paper["grid_mean_accuracy"][n], "r*", ms=12, label="paper mean" if i == 1 else None)
-    ax.axhline((np.e - 1) / np.e, color="grey", ls=":", lw=1)
-    ax.set_ylabel("pointing accuracy r_pt (max (e−1)/e)")
-    ax.set_title(f"Accuracy over the {metrics['grid']['points']}-point grid")
+            ax.plot(i, paper["grid_mean_accuracy"][n], "r*", ms=12, label=None if starred else "paper's mean")
+            starred = True
+        ax.plot(i, grids[n]["r_pt"].mean(), "D", color="tab:blue", ms=5, label="our mean" if i == 1 else None)
+    ax.axhline((np.e - 1) / np.e, color="grey", ls=":", lw=1, label="maximum (e − 1)/e = 0.632")
+    ax.legend(fontsize=8, loc="lower left")
+    ax.set_ylabel("pointing accuracy r_pt (unitless)")
+    ax.set_title(f"Accuracy over the {metrics['grid']['points']}-point grid (boxes: quartiles; whiskers 1.5 IQR; "
+                 "circles: outliers)", fontsize=10)
     fig.tight_layout()
     pdf.savefig(fig)
     plt.close(fig)
@@ -476,58 +490,102 @@ def _targets_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[s
 def _density_maps_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
     """KDE density and each system's r_pt over the grid, averaged over y, on one colour scale."""
     g = grids[systems[0]]
-    fig, axes = plt.subplots(len(systems) + 1, 1, figsize=A4)
-    axes = np.atleast_1d(axes)
-    panels = [("KDE density", "density", g)] + [(f"{n} r_pt", "r_pt", grids[n]) for n in systems]
+    panels = [("KDE density of the training targets", "density", g)] + [(f"{n}: r_pt", "r_pt", grids[n])
+                                                                       for n in systems]
+    cols = 3
+    rows = int(np.ceil(len(panels) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(8.27, min(11.69, 2.9 * rows + 0.8)), squeeze=False)
     means = [_xz_means(frame, column) for _, column, frame in panels]
     r_low = min(np.nanmin(m[0]) for m in means[1:])  # one colour scale for every system's accuracy
-    for ax, (label, column, _), (mean, xe, ze) in zip(axes, panels, means):
+    for ax, (label, column, _), (mean, xe, ze) in zip(axes.ravel(), panels, means):
         scale = {} if column == "density" else {"vmin": r_low, "vmax": (np.e - 1) / np.e}
-        im = ax.imshow(mean.T, origin="lower", aspect="auto", cmap="coolwarm",
+        im = ax.imshow(mean.T, origin="lower", aspect="equal", cmap="viridis" if column == "density" else "coolwarm",
                        extent=[xe[0], xe[-1], ze[0], ze[-1]], **scale)
-        fig.colorbar(im, ax=ax)
-        ax.set_title(f"{label}, averaged over y", fontsize=9)
-        ax.set_xlabel("x (m)", fontsize=8)
-        ax.set_ylabel("z (m)", fontsize=8)
+        bar = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+        bar.ax.tick_params(labelsize=7)
+        bar.set_label("density (1/m³)" if column == "density" else "mean r_pt", fontsize=7)
+        ax.set_title(label, fontsize=8.5)
+        ax.set_xlabel("x, forward (m)", fontsize=7.5)
+        ax.set_ylabel("z, height (m)", fontsize=7.5)
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(panels):]:
+        ax.axis("off")
+    fig.suptitle("Where each system points well: grid points averaged over y (lateral), one colour scale for r_pt",
+                 fontsize=10)
     fig.tight_layout()
     pdf.savefig(fig)
     plt.close(fig)
 
 
-def _spearman_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
-    """The Spearman correlation of accuracy with training-target density, beside the paper's."""
-    paper = metrics["paper"]
-    rows = []
+def _tables_page(pdf, title: str, tables: list[tuple[str, list[str], list[list[str]], str]]) -> None:
+    """Several tables on one A4 page, each (heading, header, rows, note), stacked from the top (8 pt)."""
+    import textwrap
+
+    fig = plt.figure(figsize=A4)
+    fig.text(0.04, 0.965, title, fontsize=13, weight="bold")
+    y = 0.93
+    for heading, header, rows, note in tables:
+        header, rows = _drop_constant_columns(header, rows)
+        fig.text(0.04, y, heading, fontsize=10, weight="bold")
+        height = 0.021 * (len(rows) + 1)
+        ax = fig.add_axes([0.04, y - 0.012 - height, 0.92, height])
+        ax.axis("off")
+        widths = [0.22] + [0.78 / (len(header) - 1)] * (len(header) - 1)
+        table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths,
+                         bbox=[0, 0, 1, 1])
+        table.auto_set_font_size(False)
+        table.set_fontsize(8)
+        y -= 0.012 + height + 0.012
+        lines = textwrap.wrap(note, 135)
+        fig.text(0.04, y, "\n".join(lines), fontsize=7.5, va="top", linespacing=1.2)
+        y -= 0.0118 * len(lines) + 0.03
+    pdf.savefig(fig)
+    plt.close(fig)
+
+
+def _correlation_and_referential_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """The Spearman correlation of accuracy with training-target density, and the referential game's
+    accuracy per system and ray, each beside the paper's."""
+    paper_values = metrics["paper"]
+    spearman = []
     for name in systems:
         c = metrics["systems"][name]["kde_correlation"]
-        p = paper["spearman_kde"].get(name)
-        rows.append([name, f"{c['spearman_r']:+.3f}", f"{c['p_value']:.2g}", str(c["n"]),
-                     f"{p[0]:+.3f}" if p else "–", p[1] if p else "–"])
-    for name, p in paper["spearman_kde"].items():
+        p = paper_values["spearman_kde"].get(name)
+        ci = c.get("ci95")
+        spearman.append([name, f"{c['spearman_r']:+.3f}" + (f" [{ci[0]:+.2f}, {ci[1]:+.2f}]" if ci else ""),
+                         f"{c['p_value']:.2g}", str(c["n"]), f"{p[0]:+.3f}" if p else "–", p[1] if p else "–"])
+    for name, p in paper_values["spearman_kde"].items():
         if name not in systems:
-            rows.append([f"{name} (paper only)", "–", "–", "–", f"{p[0]:+.3f}", p[1]])
-    _table_page(pdf, "Correlation of accuracy with training-target density (Spearman)",
-                ["system", "Spearman r", "p", "n", "paper r", "paper p"], rows,
-                "scipy gaussian_kde (Scott's rule) on the training targets, evaluated at the grid points; "
-                "Spearman rank correlation with each point's r_pt.")
-
-
-def _referential_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
-    """The referential game's accuracy per system and ray, beside the paper's VR study."""
-    paper = metrics["paper"]
-    rows = []
+            spearman.append([f"{name} (paper only)", "–", "–", "–", f"{p[0]:+.3f}", p[1]])
+    referential = []
     for name in systems:
         ref = metrics["systems"][name]["referential"]
-        vr = paper["referential_vr"].get(name)
+        vr = paper_values["referential_vr"].get(name)
         for ray in metrics["referential"]["rays"]:
             a, b = ref[f"across/{ray}"], ref[f"side_by_side/{ray}"]
-            rows.append([name, ray, f"{a['mean']:.2f} ± {a['sd']:.2f}", f"{b['mean']:.2f} ± {b['sd']:.2f}",
-                         f"{vr[0][0]:.2f} ± {vr[0][1]:.2f}" if vr else "–",
-                         f"{vr[1][0]:.2f} ± {vr[1][1]:.2f}" if vr else "–"])
-    _table_page(pdf, "Referential game: accuracy (mean ± sd over trials)",
-                ["system", "ray", "across", "side-by-side", "paper VR across", "paper VR side"], rows,
-                "Simulated observers (see pointing_task/evaluation/referential.py) pick the ball closest to the "
-                "perceived ray at the pointing frame; chance is 1/3. The paper's column is its 39 VR participants.")
+
+            def cell(v):
+                ci = v.get("ci95")
+                return f"{v['mean']:.2f}" + (f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else f" ± {v['sd']:.2f}")
+
+            paper_cells = ([f"{vr[0][0]:.2f} ± {vr[0][1]:.2f}", f"{vr[1][0]:.2f} ± {vr[1][1]:.2f}"]
+                           if vr and ray == "forearm" else ["", ""])
+            referential.append([name, ray, cell(a), cell(b), *paper_cells])
+    ref = metrics["referential"]
+    _tables_page(pdf, "Density against accuracy, and the referential game", [
+        ("Correlation of accuracy with training-target density (Spearman)",
+         ["system", "Spearman r [95 % CI]", "p", "n", "paper r", "paper p"], spearman,
+         "scipy gaussian_kde (Scott's rule) on the training targets, evaluated at the grid points; Spearman rank "
+         "correlation with each point's r_pt; interval by Fisher's z. The paper finds that only MoGlow's accuracy "
+         "follows the density (page 1 says whether that holds here)."),
+        ("Referential game: accuracy [95 % CI over trials]",
+         ["system", "ray", "across", "side-by-side", "paper VR across", "paper VR side"], referential,
+         f"{ref['targets']} trials per position (target + 2 distractors 20–40 cm away) × {ref['observers']} simulated "
+         "observers. An observer sees the ray at the pointing frame with Gaussian noise (0.5° in the image plane, "
+         "1.5° along the line of sight) and picks the ball closest to it; chance is 1/3. forearm: elbow → wrist "
+         "(what r_pt measures); eye_finger: eyes → index tip. The paper's columns (mean ± sd) are its 39 VR "
+         "participants, human observers: one row per system."),
+    ])
 
 
 def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
@@ -538,10 +596,14 @@ def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: 
     u = np.linspace(0, 1, len(dprof))
     for col in [c for c in dprof.columns if c.startswith("accuracy_")]:
         axes[0].plot(u, dprof[col], label=col.split("_", 1)[1])
-    axes[0].set_title("Training clips: normalised accuracy over the gesture")
-    axes[0].legend()
+    axes[0].set_title("Training clips: accuracy and wrist speed over the gesture (each normalised to its peak)")
     for col in [c for c in dprof.columns if c.startswith("speed_")]:
-        axes[0].plot(u, dprof[col] / dprof[col].max(), ls="--", label=f"speed (norm.) {col.split('_', 1)[1]}")
+        axes[0].plot(u, dprof[col] / dprof[col].max(), ls="--", label=f"wrist speed, {col.split('_', 1)[1]} hand")
+    for line in axes[0].get_lines()[:len([c for c in dprof.columns if c.startswith("accuracy_")])]:
+        line.set_label(f"r_pt, {line.get_label()} hand")
+    axes[0].set_xlabel("normalised time (gesture start → end)")
+    axes[0].set_ylabel("fraction of the clip's peak")
+    axes[0].legend(fontsize=7)
     v = np.linspace(0, 1, len(prof))
     for col in prof.columns:
         q = metrics["systems"].get(col, {}).get("motion_quality")
@@ -550,8 +612,8 @@ def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: 
                                        f"{q['high_frequency_power']['mean']:.0%}")
         axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label)
     axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
-    axes[1].set_xlabel("normalised time")
-    axes[1].set_ylabel("m/s")
+    axes[1].set_xlabel("normalised time (motion start → end)")
+    axes[1].set_ylabel("pointing-wrist speed (m/s)")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
     pdf.savefig(fig)
@@ -613,8 +675,8 @@ def _verdict_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[s
     plt.close(fig)
 
 
-REPORT_PAGES = (_verdict_page, _summary_page, _training_page, _accuracy_box_page, _targets_page, _density_maps_page,
-                _spearman_page, _referential_page, _motion_quality_page, _speed_profile_page)
+REPORT_PAGES = (_verdict_page, _summary_page, _training_and_motion_page, _accuracy_box_page, _targets_page,
+                _density_maps_page, _correlation_and_referential_page, _speed_profile_page)
 """The evaluation's pages, in order (each ``page(pdf, folder, metrics, grids, systems)``)."""
 
 
