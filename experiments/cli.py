@@ -161,12 +161,30 @@ def cmd_eval(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}/metrics.json and the per-point CSVs ({metrics['dataset']['source']} data)")
 
 
+def study_analysis(study: str | None, out: Path) -> Path | None:
+    """A study given to ``main`` or ``report``: an analysis folder as it is, or a study database
+    (SQLite), analysed into ``out`` (Wilcoxon + Holm, pointing_task.study.analysis)."""
+    if study is None:
+        return None
+    path = Path(study)
+    if path.is_dir():
+        return path
+    if not path.is_file():
+        raise CommandError(f"--study {study}: no such study database or analysis folder")
+    from pointing_task.study.analysis import analyze
+
+    summary = analyze(path, out)
+    print(f"analysed {path}: {summary['participants']} participants into {out}")
+    return out
+
+
 def cmd_report(args: argparse.Namespace) -> None:
     from pointing_task.evaluation.report import build_report
 
     if Path(args.out).suffix.lower() != ".pdf":
         raise CommandError(f"--out must end in .pdf, got {args.out}")
-    build_report(args.dir, args.out, run=args.run, study=args.study)
+    study = study_analysis(args.study, Path(args.out).parent / f"{Path(args.out).stem}_study")
+    build_report(args.dir, args.out, run=args.run, study=study)
     print(f"wrote {args.out}")
 
 
@@ -251,8 +269,7 @@ def cmd_main(args: argparse.Namespace) -> None:
     evaluate(systems, out / "eval", seed=args.seed, system_options={n: {"run": str(r)} for n, r in runs.items()},
              grid_per_axis=args.grid_per_axis, referential_targets=args.referential_targets,
              observers=args.observers, progress=print_progress)
-    curves = runs.get("amp_pfnn_8") or (next(iter(runs.values())) if runs else None)
-    build_report(out / "eval", out / "report.pdf", run=curves)
+    build_report(out / "eval", out / "report.pdf", study=study_analysis(args.study, out / "study"))
     print(f"wrote {out / 'eval'}/metrics.json and {out / 'report.pdf'}")
 
 
@@ -311,6 +328,8 @@ def _add_run_commands(sub) -> None:
     p.add_argument("--train", action="store_true", help="train even where runs/ or shipped policies exist")
     p.add_argument("--out", default="runs", help="runs folder: <name>/ policies, eval/, report.pdf")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed")
+    p.add_argument("--study", help="a perceptual-study database (SQLite) or analysis folder: the report judges "
+                                   "naturalness by its MOS instead of the objective proxy")
     _add_evaluation_size_args(p)
     p.set_defaults(func=cmd_main)
 
@@ -347,7 +366,8 @@ def _add_evaluation_commands(sub) -> None:
     p.add_argument("dir", help="folder written by `pointing eval`")
     p.add_argument("--out", required=True, help="output PDF")
     p.add_argument("--run", help="a training run folder (TensorBoard events) for training curves")
-    p.add_argument("--study", help="a `pointing study analyze` folder: its tables and figures are added")
+    p.add_argument("--study", help="a study database (SQLite) or a `pointing study analyze` folder: its tables, "
+                                   "figures and the naturalness verdicts (MOS) are added")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("render", help="render a system's gesture at a target as a video")

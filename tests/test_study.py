@@ -241,6 +241,18 @@ def test_simulated_study_analyze_and_report(stimuli, tmp_path, capsys):
             _study_pages(pdf, tmp_path)
     assert main(["study", "analyze", str(tmp_path / "missing.sqlite"), "--out", str(tmp_path / "x")]) == 2
     assert "no study database" in capsys.readouterr().err
+    # a database given to `pointing main` / `report --study` is analysed; the verdicts take its MOS
+    from experiments.cli import study_analysis
+    from pointing_task.evaluation.verdicts import NOT_COMPARABLE, verdicts
+
+    assert study_analysis(str(db), tmp_path / "an2") == tmp_path / "an2" and (tmp_path / "an2" / "summary.json").is_file()
+    assert study_analysis(str(tmp_path / "an"), tmp_path / "unused") == tmp_path / "an"
+    rows = [r for r in verdicts({"systems": {}, "comparisons": {}}, summary) if r["section"] == "naturalness (study)"]
+    gt = next(r for r in rows if r["claim"] == "GT-NN: MOS")
+    ci = summary["systems"]["gt_nn"]["ci95"]["naturalness"]
+    assert gt["paper"] == "4.01" and f"[{ci[0]:.2f}, {ci[1]:.2f}]" in gt["ours"] and gt["verdict"] != NOT_COMPARABLE
+    assert next(r for r in rows if r["claim"] == "AMP-pfnn 8: MOS")["verdict"] == NOT_COMPARABLE  # not in this study
+    assert rows[-1]["verdict"] == NOT_COMPARABLE  # the ordering needs all four of the paper's systems
 
 
 def test_apex_frame_by_hand():
