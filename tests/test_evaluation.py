@@ -298,3 +298,19 @@ def test_the_video_camera_frames_the_character_and_the_ball():
             d = np.asarray(point) - eye
             depth = d @ forward
             assert depth > 0.5 and abs(d @ right / depth) < half_h and abs(d @ up / depth) < half_v, (target, point)
+
+
+def test_compact_curves_keep_every_value_of_a_rarely_logged_scalar(tmp_path):
+    from pointing_task.evaluation.report import CURVES, read_curves
+
+    steps = np.arange(1000)
+    table = pd.DataFrame({"step": steps, "Loss/x": steps * 0.1,
+                          "Validation/score": np.where(steps % 50 == 49, steps / 1000, np.nan)})
+    table.to_csv(tmp_path / CURVES, index=False)
+    compact = read_curves(tmp_path, every=5)
+    assert list(compact["Validation/score"].dropna().index) == list(range(49, 1000, 50))  # all 20 validations
+    assert set(range(0, 1000, 5)) <= set(compact.index) and 999 in compact.index and len(compact) == 200 + 20
+    short = tmp_path / "short"
+    short.mkdir()
+    table.iloc[:150].to_csv(short / CURVES, index=False)
+    assert len(read_curves(short, every=5)) == 150  # a short table is kept whole

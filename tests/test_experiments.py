@@ -190,7 +190,7 @@ def test_shipping_keeps_what_evaluation_needs_and_the_same_gestures(smoke_runs, 
     files = sorted(p.name for p in (shipped / "Pointing-All-v0").iterdir())
     assert "curves.csv" in files and not any(f.startswith("events.out") for f in files)  # compact curves
     curves = pd.read_csv(shipped / "Pointing-All-v0" / "curves.csv", index_col="step")
-    assert list(curves.index) == [0, 5] and "Loss/amp_disc" in curves  # every 5th iteration and the last
+    assert list(curves.index) == list(range(6)) and "Loss/amp_disc" in curves  # a short run: every iteration
     assert {"config.yaml", "train.json", "policy.pt"} <= set(files) and not any(f.startswith("model_") for f in files)
     slim = torch.load(shipped / "Pointing-All-v0" / "policy.pt", weights_only=False)
     kept = json.loads((run / "Pointing-All-v0" / "train.json").read_text())["kept_iteration"]

@@ -18,6 +18,22 @@ CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
 SPEED = 4  # playback fast-forward (test pages only)
+PLAYING_CHECK = """() => {
+    const s = window.__study;
+    if (s.state === 'done') return {state: 'done'};
+    if (s.state !== 'playing') return null;
+    const out = {state: 'playing', trial: s.trial};
+    if (s.trial.stage === 2) {
+        out.color = s.ballColor(0);
+        const p = s.ballScreen(0);
+        document.querySelector('canvas').dispatchEvent(
+            new MouseEvent('click', {clientX: p.x, clientY: p.y, bubbles: true}));
+        out.after_click = s.state;
+    }
+    return out;
+}"""
+"""Polled every animation frame: null until a trial plays (or the study is done); then the trial and,
+in stage 2, the target's colour and the state after a click on it, all in that one frame."""
 
 if not Path(CHROMIUM).exists():
     pytest.fail(f"the browser tests need Chromium at {CHROMIUM}: apt-get install chromium", pytrace=False)
@@ -77,15 +93,16 @@ def test_a_participant_completes_both_stages_and_a_reload_resumes(stimuli, tmp_p
         page.get_by_role("button", name="Start").click()
         stages, resumed, clicked = [], False, []
         while True:
-            page.wait_for_function("['playing', 'done'].includes(window.__study.state)", timeout=30000)
-            if state(page) == "done":
+            # checked in the first animation frame of the playback, inside the page: a loaded machine
+            # cannot let the (fast-forwarded) gesture end between the checks
+            seen = page.wait_for_function(PLAYING_CHECK, timeout=30000).json_value()
+            if seen["state"] == "done":
                 break
-            trial = page.evaluate("window.__study.trial")
+            trial = seen["trial"]
             stages.append(trial["stage"])
             if trial["stage"] == 2:
-                assert page.evaluate("window.__study.ballColor(0)") == 0x111111  # black while the gesture plays
-                page.mouse.click(*xy(page.evaluate("window.__study.ballScreen(0)")))  # too early: ignored
-                assert state(page) == "playing"
+                assert seen["color"] == 0x111111  # black while the gesture plays
+                assert seen["after_click"] == "playing"  # a click on the target during the gesture: ignored
             wait_state(page, "answer")
             if trial["stage"] == 1:
                 assert page.locator("#rating").is_visible()

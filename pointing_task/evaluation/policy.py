@@ -54,8 +54,8 @@ def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None,
         env.advance(actions)
         keypoints[t + 1], qpos[t + 1] = env.site_positions[:, site_ids], env.qpos
         obs = env.get_observations()
-        if progress is not None and (t + 1) % max(1, steps // 4) == 0 and t + 1 < steps:
-            progress((t + 1) / steps)
+        if progress is not None and env.num_envs >= 50 and (t + 1) % max(1, steps // 4) == 0 and t + 1 < steps:
+            progress((t + 1) / steps)  # large batches only: small ones take a second
     hands = env.clip_hands
     return [Motion(keypoints[:limit[i] + 1, i].copy(), tuple(names), env.cfg.control_hz, hand or hands[i],
                    _full_body_qpos(env, qpos[:limit[i] + 1, i])) for i in range(env.num_envs)]

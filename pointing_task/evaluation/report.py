@@ -90,9 +90,14 @@ CURVES = "curves.csv"
 """Training curves of a shipped policy: TensorBoard scalars as a table (step, one column per tag)."""
 
 
+SHORT_CURVES = 200
+"""A table of at most this many steps is kept whole by :func:`read_curves`."""
+
+
 def read_curves(folder: Path, every: int = 1) -> pd.DataFrame:
     """The scalars of a training folder (its TensorBoard events, or a shipped ``curves.csv``) as a
-    table indexed by step; ``every`` keeps every n-th step (and the last)."""
+    table indexed by step; ``every`` keeps every n-th step (and the last, and every step of a scalar
+    logged more rarely than that) of a table longer than :data:`SHORT_CURVES`."""
     folder = Path(folder)
     if (folder / CURVES).exists() and not any(folder.glob("events.out.tfevents.*")):
         table = pd.read_csv(folder / CURVES, index_col="step")
@@ -105,8 +110,11 @@ def read_curves(folder: Path, every: int = 1) -> pd.DataFrame:
                               for tag in acc.Tags()["scalars"]
                               if not tag.startswith("Perf/") and not tag.endswith("/time")})
         table.index.name = "step"
-    if every > 1 and len(table):
+    if every > 1 and len(table) > SHORT_CURVES:
         keep = (np.arange(len(table)) % every == 0) | (np.arange(len(table)) == len(table) - 1)
+        sparse = [c for c in table.columns if table[c].notna().sum() <= len(table) / every]
+        if sparse:  # a scalar logged now and then (a validation every 50 iterations): every value of it stays
+            keep |= table[sparse].notna().any(axis=1).to_numpy()
         table = table[keep]
     return table
 

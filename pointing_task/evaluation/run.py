@@ -49,7 +49,8 @@ def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], No
     quality (naturalness.gesture_quality)."""
     rows, back, quality = [], [], []
     step = len(targets) if system.kind == "physics" else CHUNK  # physics: every target a parallel env
-    if progress and hasattr(system, "progress"):  # a physics system reports its rollouts
+    reports = progress is not None and hasattr(system, "progress")  # a physics system reports its rollouts
+    if reports:
         system.progress = lambda message: progress(f"{label}: {message}")
     for start in range(0, len(targets), step):
         chunk = targets[start:start + step]
@@ -59,6 +60,8 @@ def _generate_accuracy(system, targets: np.ndarray, progress: Callable[[str], No
             quality.append(gesture_quality(motion))
         if progress:
             progress(f"{label}: {min(start + step, len(targets))}/{len(targets)}")
+    if reports:
+        system.progress = None  # the referential game and the test targets are quick: no lines for them
     return rows, back, quality
 
 

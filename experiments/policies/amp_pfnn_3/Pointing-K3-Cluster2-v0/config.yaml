@@ -25,6 +25,7 @@ experiment:
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
+      input_noise: 1.0
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -66,6 +67,7 @@ train_cfg:
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
+      input_noise: 1.0
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -88,7 +90,7 @@ train_cfg:
   run_name: amp_pfnn_3
 env_cfg:
   embodiment: upper_body
-  dataset: /work/main/motions/synthetic
+  dataset: /tmp/wt/motions/synthetic
   num_clusters: 3
   cluster: 2
   control_hz: 30.0
