@@ -88,7 +88,7 @@ def test_likelihood_decreases_over_a_few_steps_on_a_tiny_set():
         opt.zero_grad()
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(float(loss.detach()))
     assert np.mean(losses[-5:]) < np.mean(losses[:5]) - 1.0
 
 
