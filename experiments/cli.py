@@ -71,8 +71,15 @@ def cmd_clusters(args: argparse.Namespace) -> None:
 
 
 def cmd_import_bvh(args: argparse.Namespace) -> None:
-    from motions.bvh import retarget_bvh
+    from motions.bvh import import_plan, retarget_bvh
     from motions.clip import save_clip
+
+    plan = import_plan(args.file, map_path=args.map, up=args.up, scale=args.scale)  # said before the slow part
+    print(f"{args.file}: {plan['frames']} frames at {plan['fps']:g} fps; up {plan['up']}, scale {plan['scale']:g} m "
+          f"per file unit" + (f" ({plan['detected']})" if plan["detected"] else ""))
+    print("joints: " + ", ".join(f"{k}={v}" for k, v in plan["joint_map"].items()))
+    if args.dry_run:
+        return
 
     clip = retarget_bvh(args.file, target=args.target, hand=args.hand, map_path=args.map, up=args.up,
                         scale=args.scale, progress=_progress("retargeting frames"))
@@ -393,9 +400,11 @@ def _add_data_commands(data) -> None:
                    help="pointing target in the BVH file's coordinates and units")
     p.add_argument("--hand", choices=("right", "left"), help="pointing hand (default: the wrist that moves most)")
     p.add_argument("--map", help="joint-map YAML (keypoint: BVH joint); default: try Motive and CMU naming")
-    p.add_argument("--up", choices=("y", "z"), default="y", help="the file's up axis (default y)")
+    p.add_argument("--up", choices=("y", "z", "auto"), default="auto",
+                   help="the file's up axis (default auto: the axis along which the head is above the pelvis)")
     p.add_argument("--scale", type=float, help="file units → metres (default: from the skeleton height)")
     p.add_argument("--out", help="output clip (.npz); default <file stem>.npz here")
+    p.add_argument("--dry-run", action="store_true", help="print the joints, up axis and units chosen, and stop")
     p.set_defaults(func=cmd_import_bvh)
 
     p = data.add_parser("clusters", help="(re)compute a dataset's target clusters (clusters.json)")

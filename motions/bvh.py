@@ -263,6 +263,14 @@ def resolve_joint_map(bvh: BVH, joint_map: dict[str, str] | None, where: str) ->
         if not lacking_roles:
             return resolved
         report.append(f"{label}: missing {', '.join(missing)}")
+    if joint_map is None:  # no shipped map fits: tell the joints by their names and the hierarchy
+        from motions.skeleton import detect_joint_map
+
+        try:
+            detected, _ = detect_joint_map(bvh, where)
+        except BVHError as e:
+            raise BVHError(f"{e} (shipped maps: " + "; ".join(report) + ")") from None
+        return {k: ((v[:-4], True) if v.endswith("/end") else (v, False)) for k, v in detected.items()}
     raise BVHError(f"{where}: no joint map fits this skeleton (joints: {sorted(names.values())}). "
                    f"Required keypoints {list(REQUIRED_ROLES)}; " + "; ".join(report) +
                    ". Pass --map MAP.yaml with keypoint: joint lines.")
@@ -282,12 +290,42 @@ def _to_our_axes(points: dict[str, np.ndarray], up: str) -> tuple[np.ndarray, np
     return rotation, origin
 
 
+def _plan(path: Path, map_path, up: str, scale: float | None):
+    """Parse, tell the joints and read the up axis and units: (bvh, joint map, keypoint positions,
+    joint positions, up, scale, why up/scale were chosen or None)."""
+    bvh = parse_bvh(path.read_text(errors="replace"), str(path))
+    joint_map = resolve_joint_map(bvh, load_joint_map(map_path) if map_path else None, str(path))
+    joints, ends = bvh_positions(bvh)
+    points = {k: (ends if end else joints)[name] for k, (name, end) in joint_map.items()}
+    detected = None
+    if up == "auto" or scale is None:
+        from motions.skeleton import detect_up_and_scale
+
+        frame0 = {"head": points["head"][0], "pelvis": points["pelvis"][0], **{n: p[0] for n, p in joints.items()}}
+        auto_up, auto_scale, detected = detect_up_and_scale(frame0)
+        up = auto_up if up == "auto" else up
+        scale = auto_scale if scale is None else scale
+    return bvh, joint_map, points, joints, up, scale, detected
+
+
+def import_plan(path: str | os.PathLike, map_path: str | os.PathLike | None = None, up: str = "auto",
+                scale: float | None = None) -> dict:
+    """What :func:`retarget_bvh` would use, without retargeting (``import-bvh --dry-run``): the joint
+    map, the up axis, the scale and why."""
+    path = Path(path)
+    if not path.is_file():
+        raise BVHError(f"{path}: no such file")
+    bvh, joint_map, _, _, up, scale, detected = _plan(path, map_path, up, scale)
+    return {"joint_map": {k: v[0] + ("/end" if v[1] else "") for k, v in joint_map.items()}, "up": up,
+            "scale": scale, "detected": detected, "frames": len(bvh.motion), "fps": 1.0 / bvh.frame_time}
+
+
 def retarget_bvh(
     path: str | os.PathLike,
     target: np.ndarray,
     hand: str | None = None,
     map_path: str | os.PathLike | None = None,
-    up: str = "y",
+    up: str = "auto",
     scale: float | None = None,
     iterations_per_frame: int = 20,
     progress: Callable[[int, int], None] | None = None,
@@ -298,32 +336,26 @@ def retarget_bvh(
         path: the BVH file.
         target: (3,) the pointing target in the file's coordinates and units.
         hand: the pointing hand; inferred (the wrist that travels farther) when None.
-        map_path: a joint-map YAML; by default the shipped Motive and CMU maps are tried.
-        up: the file's up axis, ``"y"`` (Motive, most BVH) or ``"z"``.
-        scale: file units → metres; by default from the skeleton height (≥ 3 units: centimetres).
+        map_path: a joint-map YAML; by default the shipped Motive and CMU maps are tried, then the
+            joints are told by their names and the hierarchy (motions.skeleton.detect_joint_map).
+        up: the file's up axis, ``"y"`` (Motive, most BVH), ``"z"``, or ``"auto"`` (the axis along
+            which the head is above the pelvis in frame 0; motions.skeleton.detect_up_and_scale).
+        scale: file units → metres; by default from the head's height in frame 0 (m, cm, in or mm).
         iterations_per_frame: IK iterations per frame (warm-started).
         progress: called with (frames done, total) while retargeting.
     """
     path = Path(path)
     if not path.is_file():
         raise BVHError(f"{path}: no such file")
-    if up not in ("y", "z"):
-        raise BVHError(f"up must be 'y' or 'z', got {up!r}")
+    if up not in ("y", "z", "auto"):
+        raise BVHError(f"up must be 'y', 'z' or 'auto', got {up!r}")
     if scale is not None and not (math.isfinite(scale) and 0.0 < scale <= 10.0):
         raise BVHError(f"--scale (file units → metres) must be in (0, 10], got {scale!r}")
     target = np.asarray(target, dtype=np.float64)
     if target.shape != (3,) or not np.isfinite(target).all():
         raise BVHError(f"the target must be 3 finite numbers, got {target.tolist()}")
-    bvh = parse_bvh(path.read_text(errors="replace"), str(path))
-    joint_map = resolve_joint_map(bvh, load_joint_map(map_path) if map_path else None, str(path))
-    joints, ends = bvh_positions(bvh)
-    points = {k: (ends if end else joints)[name] for k, (name, end) in joint_map.items()}
+    bvh, joint_map, points, joints, up, scale, detected = _plan(path, map_path, up, scale)
     rotation, origin = _to_our_axes(points, up)
-    up_index = "xyz".index(up)
-    height_units = float(np.max(points["head"][0][up_index]) -
-                         min(p[0][up_index] for p in joints.values()))
-    if scale is None:
-        scale = 0.01 if height_units >= 3.0 else 1.0
     convert = lambda p: (np.asarray(p) - origin) @ rotation.T * scale  # noqa: E731
     points = {k: convert(v) for k, v in points.items()}
     target_ours = convert(np.asarray(target, dtype=np.float64))
@@ -340,7 +372,7 @@ def retarget_bvh(
     params = {
         "importer": "bvh-direction-retarget-1",
         "file": path.name, "joint_map": {k: v[0] + ("/end" if v[1] else "") for k, v in joint_map.items()},
-        "up": up, "scale": scale, "target_file_coordinates": [float(v) for v in target],
+        "up": up, "scale": scale, "detected": detected, "target_file_coordinates": [float(v) for v in target],
         "iterations_per_frame": iterations_per_frame,
     }
     return Clip(

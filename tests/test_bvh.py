@@ -41,10 +41,19 @@ def test_custom_map_and_unknown_skeleton(tmp_path):
     text = FIXTURE.read_text().replace("RightForeArm", "R_Elbow_Joint")
     renamed = tmp_path / "renamed.bvh"
     renamed.write_text(text)
+    # no shipped map fits, but the hierarchy does: the elbow is the right hand's parent
+    auto = retarget_bvh(renamed, target=[-18, 138, 200], hand="right")
+    assert auto.params["joint_map"]["right_elbow"] == "R_Elbow_Joint"
+    import re
+
+    anonymous = tmp_path / "anonymous.bvh"  # names that say nothing: refused, listing joints and the way out
+    count = iter(range(1000))
+    anonymous.write_text(re.sub(r"(ROOT|JOINT) (\S+)", lambda m: f"{m.group(1)} J{next(count)}", FIXTURE.read_text()))
     with pytest.raises(BVHError) as e:
-        retarget_bvh(renamed, target=[0, 140, 200])
+        retarget_bvh(anonymous, target=[0, 140, 200])
     msg = str(e.value)
-    assert "right_elbow←RightForeArm" in msg and "Required keypoints" in msg and "--map" in msg
+    assert "cannot tell" in msg and "right_wrist" in msg and "J0" in msg and "--map" in msg
+    assert "right_elbow←RightForeArm" in msg  # and why the shipped maps did not fit
     mapping = tmp_path / "map.yaml"
     mapping.write_text("\n".join([
         "pelvis: Hips", "chest: Spine1", "head: Head", "right_shoulder: RightArm",
