@@ -244,9 +244,19 @@ def load_joint_map(path: str | os.PathLike) -> dict[str, str]:
 
 
 def resolve_joint_map(bvh: BVH, joint_map: dict[str, str] | None, where: str) -> dict[str, tuple[str, bool]]:
-    """Match a map to the file: {keypoint: (BVH joint, is End Site)}; try the shipped maps if None."""
+    """Match a map to the file: {keypoint: (BVH joint, is End Site)}. Without one, the joints are told
+    by their names and the hierarchy (motions.skeleton); the shipped maps are the fallback."""
     names = {_normalise_name(j.name): j.name for j in bvh.joints}
     with_end = {_normalise_name(j.name) for j in bvh.joints if j.end_offset is not None}
+    detection_error = None
+    if joint_map is None:  # tell the joints by their names and the hierarchy first: a shipped map can
+        from motions.skeleton import detect_joint_map  # "fit" a rig it was not made for (CMU's Spine1
+        # is the middle of HumanIK's spine, not where its arms meet)
+        try:
+            detected, _ = detect_joint_map(bvh, where)
+            return {k: ((v[:-4], True) if v.endswith("/end") else (v, False)) for k, v in detected.items()}
+        except BVHError as e:
+            detection_error = str(e)
     candidates = [("--map", joint_map)] if joint_map is not None else \
         [(p.stem, load_joint_map(p)) for p in sorted(MAP_DIR.glob("*.yaml"))]
     report = []
@@ -263,14 +273,8 @@ def resolve_joint_map(bvh: BVH, joint_map: dict[str, str] | None, where: str) ->
         if not lacking_roles:
             return resolved
         report.append(f"{label}: missing {', '.join(missing)}")
-    if joint_map is None:  # no shipped map fits: tell the joints by their names and the hierarchy
-        from motions.skeleton import detect_joint_map
-
-        try:
-            detected, _ = detect_joint_map(bvh, where)
-        except BVHError as e:
-            raise BVHError(f"{e} (shipped maps: " + "; ".join(report) + ")") from None
-        return {k: ((v[:-4], True) if v.endswith("/end") else (v, False)) for k, v in detected.items()}
+    if detection_error is not None:
+        raise BVHError(f"{detection_error} (shipped maps: " + "; ".join(report) + ")")
     raise BVHError(f"{where}: no joint map fits this skeleton (joints: {sorted(names.values())}). "
                    f"Required keypoints {list(REQUIRED_ROLES)}; " + "; ".join(report) +
                    ". Pass --map MAP.yaml with keypoint: joint lines.")

@@ -43,17 +43,23 @@ CASES = [("biovision", "T", "y", 100.0), ("cmu", "T", "y", 100.0 / 2.54), ("mixa
          ("xsens", "A", "z", 1.0), ("lafan1", "T", "y", 100.0), ("sfu", "A", "y", 1000.0), ("smpl", "T", "z", 1.0)]
 
 
-def _skeleton_text(convention: str, pose: str, up: str, units: float) -> tuple[str, dict]:
-    """BVH text (2 frames at rest) of the convention, and the joint each keypoint must be told as."""
+def _skeleton_text(convention: str, pose: str, up: str, units: float, motion: dict | None = None,
+                   frames: int = 2) -> tuple[str, dict]:
+    """BVH text of the convention (``frames`` frames; ``motion``: {keypoint role: (frames, 3, 3) rotation
+    matrices in our frame, x forward, y left, z up}; other joints at rest), and the joint each keypoint
+    must be told as (and ``_offsets``: each joint's offset in metres, our frame)."""
     (pelvis, spine, neck, head, collar, upper, fore, twist, hand, index, thigh, shin, foot, toe,
      sides) = CONVENTIONS[convention]
     # our frame: x forward, y left, z up (metres); the file's: y-up → (left, up, forward), z-up → (forward, left, up)
     to_file = (lambda v: np.array([v[1], v[2], v[0]])) if up == "y" else (lambda v: np.array(v, dtype=float))
     down = np.radians(45.0 if pose == "A" else 0.0)
-    lines, expect = ["HIERARCHY"], {}
+    lines, expect = ["HIERARCHY"], {"_offsets": {}}
     depth = [0]
+    order: list[str] = []
 
     def open_joint(kind: str, name: str, offset) -> None:
+        order.append(name)
+        expect["_offsets"][name] = np.asarray(offset, dtype=float)
         pad = "  " * depth[0]
         lines.append(f"{pad}{kind} {name}")
         lines.append(f"{pad}{{")
@@ -125,8 +131,22 @@ def _skeleton_text(convention: str, pose: str, up: str, units: float) -> tuple[s
             close(3)
         expect[f"{side}_hip"], expect[f"{side}_knee"], expect[f"{side}_ankle"] = n(thigh), n(shin), n(foot)
     close()
-    channels = sum(int(line.split()[1]) for line in lines if line.strip().startswith("CHANNELS"))
-    lines += ["MOTION", "Frames: 2", "Frame Time: 0.0083333", *([" ".join(["0"] * channels)] * 2)]
+    from scipy.spatial.transform import Rotation
+
+    perm = np.stack([to_file(e) for e in np.eye(3)], axis=1)  # columns: our axes in file coordinates
+    rows = []
+    for t in range(frames):
+        values = []
+        for name in order:
+            role = next((k for k, v in expect.items() if v == name and k != "_offsets"), None)
+            values += [0.0, 0.0, 0.0] if name == order[0] else []  # the root's position
+            if motion and role in motion:
+                r_file = perm @ motion[role][t] @ perm.T
+                values += list(Rotation.from_matrix(r_file).as_euler("ZXY", degrees=True))
+            else:
+                values += [0.0, 0.0, 0.0]
+        rows.append(" ".join(f"{v:.5f}" for v in values))
+    lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.0083333", *rows]
     return "\n".join(lines) + "\n", expect
 
 
@@ -136,7 +156,8 @@ def test_each_convention_is_told_without_a_map(convention, pose, up, units):
     bvh = parse_bvh(text, convention)
     found, notes = detect_joint_map(bvh, convention)
     for key, joint in expect.items():
-        assert found.get(key) == joint, (convention, key, found.get(key), joint)
+        if key != "_offsets":
+            assert found.get(key) == joint, (convention, key, found.get(key), joint)
     assert found["right_index_tip"].endswith("/end") and notes
     joints, ends = bvh_positions(bvh)
     frame0 = {"head": joints[expect["head"]][0], "pelvis": joints[expect["pelvis"]][0],
@@ -166,3 +187,56 @@ def test_import_bvh_dry_run_prints_the_choice_and_writes_nothing(tmp_path):
     assert "up z" in r.stdout and "centimetres" in r.stdout and "right_elbow=RightElbow" in r.stdout
     assert "right_shoulder=RightShoulder" in r.stdout  # Biovision's upper arm, under the Collar
     assert not list(tmp_path.glob("*.npz"))
+
+
+def _arm_angles(shoulder, elbow, wrist) -> tuple[np.ndarray, np.ndarray]:
+    """(elbow flexion, forearm elevation above the horizontal), degrees, per frame."""
+    upper, fore = elbow - shoulder, wrist - elbow
+    cos = np.sum(upper * fore, axis=-1) / np.linalg.norm(upper, axis=-1) / np.linalg.norm(fore, axis=-1)
+    return np.degrees(np.arccos(np.clip(cos, -1, 1))), np.degrees(np.arcsin(fore[..., 2] / np.linalg.norm(fore, axis=-1)))
+
+
+def _rotation(axis, degrees: float) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(np.radians(degrees) * np.asarray(axis, dtype=float)).as_matrix()
+
+
+@pytest.mark.xfail(strict=True, reason="issue 18, open: every convention is told right and imports the same way, "
+                   "but the retargeting IK leaves the elbow 4-11° more flexed than the file (3.7° at a T-pose "
+                   "frame; 45.9° for 35°): joint limits or the IK's tasks, next to fix. strict: a pass fails the "
+                   "suite, so this mark is removed when it is fixed")
+@pytest.mark.parametrize("convention,pose,up,units", CASES, ids=[c[0] for c in CASES])
+def test_each_convention_imports_with_the_arm_angles_of_the_file(tmp_path, convention, pose, up, units):
+    """The right arm rises to point forward and up while the elbow bends; the imported clip's elbow
+    flexion and forearm elevation match the file's own kinematics (computed here, independently of
+    motions.bvh: rotations composed down the chain) within 5°."""
+    from motions.bvh import retarget_bvh
+
+    frames = 4
+    raise_deg = np.linspace(0.0, 1.0, frames)
+    upper = []
+    for f in raise_deg:  # turn the arm from the side to the front (about z) and lift it (about the forward axis)
+        yaw = _rotation([0, 0, 1], 80.0 * f)
+        lift = _rotation([1, 0, 0], -(40.0 + (45.0 if pose == "A" else 0.0)) * f)  # the right arm goes up
+        upper.append(yaw @ lift)
+    fore = [_rotation([0, 0, 1], 35.0 * f) for f in raise_deg]  # the elbow bends inward
+    motion = {"right_shoulder": np.array(upper), "right_elbow": np.array(fore)}
+    text, expect = _skeleton_text(convention, pose, up, units, motion=motion, frames=frames)
+    path = tmp_path / f"{convention}.bvh"
+    path.write_text(text)
+    clip = retarget_bvh(path, target=[0.0, 0.0, 0.0], hand="right", iterations_per_frame=40)
+    # the file's own kinematics, in our frame: the shoulder fixed, the forearm and hand offsets rotated
+    off = expect["_offsets"]
+    fore_off = off[expect["right_elbow"]]
+    twist = [n for n in off if n.endswith(("ForeArmTwist", "ForeArmRoll")) and n.startswith(("Right", "mixamorig:Right"))]
+    hand_off = off[expect["right_wrist"]] + (off[twist[0]] if twist else 0.0)
+    s = np.zeros((frames, 3))
+    e = np.array([s[t] + upper[t] @ fore_off for t in range(frames)])
+    w = np.array([e[t] + upper[t] @ fore[t] @ hand_off for t in range(frames)])
+    flex_file, elev_file = _arm_angles(s, e, w)
+    kp = {n: clip.keypoints[:, clip.keypoint_names.index(f"right_{n}")] for n in ("shoulder", "elbow", "wrist")}
+    flex_ours, elev_ours = _arm_angles(kp["shoulder"], kp["elbow"], kp["wrist"])
+    np.testing.assert_allclose(flex_ours, flex_file, atol=5.0, err_msg=f"{convention}: elbow flexion")
+    np.testing.assert_allclose(elev_ours, elev_file, atol=5.0, err_msg=f"{convention}: forearm elevation")
+    assert np.ptp(elev_file) > 30.0 and np.ptp(flex_file) > 25.0  # the motion is not a rest pose
