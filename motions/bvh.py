@@ -31,10 +31,9 @@ import yaml
 from motions.clip import Clip
 from motions.humanoid import build_model, keypoint_names
 from motions.kinematics import farthest_travelling_hand, full_body_kinematics, full_body_qpos_names
+from motions.skeleton import REQUIRED_ROLES, BVHError  # noqa: F401  (BVHError re-exported: motions.bvh.BVHError)
 
 MAP_DIR = Path(__file__).resolve().parent / "bvh_maps"
-REQUIRED_ROLES = ("pelvis", "chest", "head", "right_shoulder", "right_elbow", "right_wrist",
-                  "left_shoulder", "left_elbow", "left_wrist")
 PARENT = {
     "spine": "pelvis", "chest": "spine", "neck": "chest", "head": "neck",
     **{f"{s}_{k}": f"{s}_{p}" for s in ("right", "left") for k, p in
@@ -50,10 +49,6 @@ ROLE_COST = {"pelvis": 1.0, "spine": 0.3, "chest": 0.5, "neck": 0.3, "head": 0.3
 
 MAX_BVH_VALUE = 1e6
 """Largest |value| a MOTION channel may hold (positions in file units, rotations in degrees)."""
-
-
-class BVHError(ValueError):
-    """A BVH file cannot be read or does not map onto the humanoid."""
 
 
 @dataclasses.dataclass

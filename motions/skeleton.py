@@ -20,7 +20,7 @@ LAFAN1/Ubisoft, SFU, SMPL-style) names the hands and marks the side; the hierarc
   (thigh/upleg, leg/shin/knee, foot/ankle, toe) or, without them, by their chain from the pelvis.
 
 :func:`detect_joint_map` returns the map in the joint-map format (``keypoint: joint`` or
-``joint/end``) and the reasons, or raises :class:`motions.bvh.BVHError` listing the joints and what
+``joint/end``) and the reasons, or raises :class:`BVHError` (re-exported as ``motions.bvh.BVHError``) listing the joints and what
 is missing. :func:`detect_up_and_scale` reads the up axis and the units from frame 0.
 """
 
@@ -29,6 +29,15 @@ from __future__ import annotations
 import re
 
 import numpy as np
+
+REQUIRED_ROLES = ("pelvis", "chest", "head", "right_shoulder", "right_elbow", "right_wrist",
+                  "left_shoulder", "left_elbow", "left_wrist")
+"""The keypoints a BVH import cannot do without (legs, spine, neck and fingertips are optional)."""
+
+
+class BVHError(ValueError):
+    """A BVH file cannot be read or does not map onto the humanoid."""
+
 
 NAMESPACES = {"mixamorig", "bip01", "bip001", "bip", "character1", "character", "skeleton", "armature", "jnt",
               "joint", "bone", "def", "rig", "mvn", "actor", "sk", "c"}
@@ -127,8 +136,6 @@ def _end_below(tree: _Tree, i: int) -> str | None:
 
 def detect_joint_map(bvh, where: str = "BVH") -> tuple[dict[str, str], list[str]]:
     """({keypoint: joint or 'joint/end'}, how each required one was found) for a BVH skeleton."""
-    from motions.bvh import REQUIRED_ROLES, BVHError
-
     tree = _Tree(bvh.joints)
     found: dict[str, str] = {}
     notes: list[str] = []
@@ -211,8 +218,6 @@ def _legs(tree: _Tree, pelvis: int, chest: int, found: dict) -> None:
 def detect_up_and_scale(points0: dict[str, np.ndarray]) -> tuple[str, float, str]:
     """(up axis 'y' or 'z', file units → metres, a sentence saying why) from frame-0 positions of the
     pelvis, head and every joint (``points0``: {name: (3,)}; ``head`` and ``pelvis`` keys required)."""
-    from motions.bvh import BVHError
-
     rise = points0["head"] - points0["pelvis"]
     axis = int(np.argmax(np.abs(rise)))
     if axis == 0 or rise[axis] <= 0:
