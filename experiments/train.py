@@ -85,11 +85,7 @@ def save_policy(runner, path: Path, iteration: int) -> None:
     """Write the actor alone (what evaluation needs; ~1/6 of a full checkpoint) of ``iteration``,
     atomically. (The iteration is passed: inside an update rsl-rl's ``current_learning_iteration``
     still names the one before.)"""
-    from motions.clip import atomic_write_bytes
-
-    buf = io.BytesIO()
-    torch.save({"actor_state_dict": runner.alg.get_policy().state_dict(), "iter": int(iteration), "infos": None}, buf)
-    atomic_write_bytes(Path(path), buf.getvalue())
+    _write_actor(path, runner.alg.get_policy().state_dict(), iteration)
 
 
 def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
@@ -227,6 +223,7 @@ def _resume(runner, run: Path) -> _Progress:
 
 
 def _write_actor(path: Path, actor_state: dict, iteration: int) -> None:
+    """A ``policy.pt``: the actor's state dict and its iteration, written atomically."""
     from motions.clip import atomic_write_bytes
 
     buf = io.BytesIO()

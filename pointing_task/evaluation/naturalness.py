@@ -62,11 +62,15 @@ def window_features(motion) -> np.ndarray:
     return np.array([np.concatenate([frame[a:a + w].mean(0), frame[a:a + w].std(0)]) for a in starts])
 
 
+def _gaussian(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, covariance + 1e-8·I) of feature rows: a feature constant in one set (a welded root)
+    would make Σ singular."""
+    return rows.mean(0), np.cov(rows, rowvar=False) + 1e-8 * np.eye(rows.shape[1])
+
+
 def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
     """Fréchet distance between Gaussians fitted to two sets of feature rows."""
-    mu1, mu2 = a.mean(0), b.mean(0)
-    eye = 1e-8 * np.eye(a.shape[1])  # features constant in one set (a welded root) make Σ singular
-    s1, s2 = np.cov(a, rowvar=False) + eye, np.cov(b, rowvar=False) + eye
+    (mu1, s1), (mu2, s2) = _gaussian(a), _gaussian(b)
     covmean = linalg.sqrtm(s1 @ s2)
     covmean = covmean.real
     return float(np.sum((mu1 - mu2) ** 2) + np.trace(s1 + s2 - 2.0 * covmean))
@@ -77,16 +81,13 @@ def frechet_ci95(motions, gt_motions, seed: int = 0, resamples: int = 200) -> li
     (resampled with replacement; the GT windows fixed). The trace of (Σ₁Σ₂)^½ is taken as the sum of
     the square roots of Σ₁Σ₂'s eigenvalues, which equals sqrtm's trace and is 5× faster."""
     feats = [window_features(m) for m in motions]
-    gt = np.concatenate([window_features(m) for m in gt_motions])
-    eye = 1e-8 * np.eye(gt.shape[1])
-    mu2, s2 = gt.mean(0), np.cov(gt, rowvar=False) + eye
+    mu2, s2 = _gaussian(np.concatenate([window_features(m) for m in gt_motions]))
     rng = np.random.default_rng(seed)
     values = []
     for _ in range(resamples):
-        a = np.concatenate([feats[i] for i in rng.integers(len(feats), size=len(feats))])
-        s1 = np.cov(a, rowvar=False) + eye
+        mu1, s1 = _gaussian(np.concatenate([feats[i] for i in rng.integers(len(feats), size=len(feats))]))
         root = np.sqrt(np.clip(np.linalg.eigvals(s1 @ s2).real, 0.0, None)).sum()
-        values.append(float(np.sum((a.mean(0) - mu2) ** 2) + np.trace(s1) + np.trace(s2) - 2.0 * root))
+        values.append(float(np.sum((mu1 - mu2) ** 2) + np.trace(s1) + np.trace(s2) - 2.0 * root))
     return [float(np.percentile(values, 2.5)), float(np.percentile(values, 97.5))]
 
 

@@ -98,8 +98,9 @@ def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, r
     acc, back, quality = _generate_accuracy(system, grid, progress, f"{system.name} grid")
     t_grid = time.perf_counter() - t0
     r = np.array([a.r_pt for a in acc])
+    angles = np.array([a.angle_deg for a in acc])
     pd.DataFrame({"x": grid[:, 0], "y": grid[:, 1], "z": grid[:, 2], "density": density, "r_pt": r,
-                  "angle_deg": [a.angle_deg for a in acc], "frame": [a.frame for a in acc],
+                  "angle_deg": angles, "frame": [a.frame for a in acc],
                   "held": [a.held for a in acc], "retracted": back,
                   **{k: [q[k] for q in quality] for k in QUALITY_MEASURES}}).to_csv(
         tmp / f"grid_{system.name}.csv", index=False)
@@ -120,7 +121,6 @@ def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, r
     nat = naturalness(test_motions, gt_motions)
     nat["ci95"] = {"frechet_distance": frechet_ci95(test_motions, gt_motions, seed=seed)}
     profile, gt_profile = nat.pop("mean_profile"), nat.pop("gt_mean_profile")
-    angles = np.array([a.angle_deg for a in acc])
     for key, value in game.items():
         table[key]["ci95"] = ci95(value["per_trial"], seed=seed)
     # per trial, both observer positions together (the paper's headline referential accuracy)
@@ -129,8 +129,7 @@ def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, r
         "kind": system.kind,
         "about": system.describe(),
         "grid": {"mean_r_pt": float(r.mean()), "median_r_pt": float(np.median(r)),
-                 "mean_angle_deg": float(np.mean([a.angle_deg for a in acc])),
-                 "median_angle_deg": float(np.median([a.angle_deg for a in acc])),
+                 "mean_angle_deg": float(angles.mean()), "median_angle_deg": float(np.median(angles)),
                  "held_fraction": float(np.mean([a.held for a in acc])),
                  "retracted_fraction": float(np.mean(back)),
                  "seconds": t_grid,

@@ -94,11 +94,8 @@ def _accuracy_rows(metrics: dict) -> list[dict]:
               ("8 clusters beat 1 and 3 (AMP-pfnn 8 > 3, 1)", [("amp_pfnn_8", "amp_pfnn_3"), ("amp_pfnn_8", "amp_pfnn_1")]),
               ("phase input helps (AMP base > no runtime)", [("amp_base", "amp_no_runtime")]),
               ("MoGlow is the least accurate", [(s, "moglow") for s in learned if s != "moglow"])]
-    for claim, pairs in claims:
-        if any(a not in systems or b not in systems for a, b in pairs) or len(pairs) == 0:
-            verdict, evidence = NOT_COMPARABLE, "a system was not evaluated"
-        else:
-            verdict, evidence = ordered(comp, pairs)
+    for claim, pairs in claims:  # a pair with a system not evaluated has no comparison: not comparable
+        verdict, evidence = ordered(comp, pairs)
         rows.append(_row("grid accuracy", claim, "yes", evidence, verdict, "order"))
     return rows
 
