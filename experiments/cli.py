@@ -5,12 +5,15 @@ Subcommands (this layer is the only one that imports every package):
     pointing tasks [--json]                     the registered pointing tasks (clips, target ranges)
     pointing data synth --seed S --out DIR      generate the synthetic dataset
     pointing data import-bvh FILE --target X Y Z [--hand right|left] [--map MAP.yaml] [--out FILE.npz]
+    pointing data import-bvh DIR --targets CSV --out DATASET [--test F] [--seed S]   a folder of takes
+    pointing data export-bvh CLIP.npz|DATASET --out FILE.bvh|DIR   clips as BVH takes (+ targets.csv)
     pointing data clusters DIR                  (re)compute the dataset's target clusters
     pointing data figures DIR --out FILE        dataset figures (PDF or PNG)
     pointing data validate DIR                  check every clip of a dataset folder
     pointing study export-stimuli|serve|simulate|analyze   the perceptual study (experiments/study_cli.py)
 
-Errors print one line ``pointing: error: ...`` and exit with status 2.
+Errors print one line ``pointing: error: ...`` and exit with status 2; a folder import exits with the
+number of takes that failed (0: all imported; at least 1 when nothing was written).
 """
 
 from __future__ import annotations
@@ -70,16 +73,20 @@ def cmd_clusters(args: argparse.Namespace) -> None:
     _print_clusters(args.dir)
 
 
-def cmd_import_bvh(args: argparse.Namespace) -> None:
+def cmd_import_bvh(args: argparse.Namespace) -> int:
     from motions.bvh import import_plan, retarget_bvh
     from motions.clip import save_clip
 
+    if Path(args.file).is_dir():
+        return _import_bvh_folder(args)
+    if args.target is None or args.targets:
+        raise CommandError("import-bvh FILE needs --target X Y Z (--targets CSV is for a folder of takes)")
     plan = import_plan(args.file, map_path=args.map, up=args.up, scale=args.scale)  # said before the slow part
     print(f"{args.file}: {plan['frames']} frames at {plan['fps']:g} fps; up {plan['up']}, scale {plan['scale']:g} m "
           f"per file unit" + (f" ({plan['detected']})" if plan["detected"] else ""))
     print("joints: " + ", ".join(f"{k}={v}" for k, v in plan["joint_map"].items()))
     if args.dry_run:
-        return
+        return 0
 
     clip = retarget_bvh(args.file, target=args.target, hand=args.hand, map_path=args.map, up=args.up,
                         scale=args.scale, progress=_progress("retargeting frames"))
@@ -87,6 +94,59 @@ def cmd_import_bvh(args: argparse.Namespace) -> None:
     save_clip(clip, out)
     print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps, {clip.hand} hand, target "
           f"{[round(float(v), 3) for v in clip.target]} m, phase bounds {clip.phase_bounds.tolist()}")
+    return 0
+
+
+MAX_FAILED_EXIT = 100
+"""A folder import exits with the number of takes that failed (at least 1 if it wrote nothing), up to this."""
+
+
+def _import_bvh_folder(args: argparse.Namespace) -> int:
+    """import-bvh DIR --targets CSV --out DATASET: every take, one line per failure, exit = failures."""
+    from motions.bvh_dataset import import_bvh_folder, read_targets_csv
+    from pointing_task.clusters import cluster_files
+
+    if not args.targets or not args.out or args.target is not None or args.hand or args.dry_run:
+        raise CommandError("import-bvh DIR needs --targets CSV and --out DATASET (and takes no --target, --hand "
+                           "or --dry-run: the CSV gives each take's target and hand)")
+    rows = read_targets_csv(args.targets)
+    print(f"{args.file}: {len(rows)} takes listed in {args.targets}")
+    result = import_bvh_folder(args.file, args.targets, args.out, test_fraction=args.test, seed=args.seed,
+                               map_path=args.map, up=args.up, scale=args.scale,
+                               progress=_progress("importing takes"), extra_files=cluster_files)
+    for take, why in result.failed.items():
+        print(f"failed: {take}: {why}", file=sys.stderr)
+    if result.out is None:
+        print(f"pointing: error: {result.error}", file=sys.stderr)
+        return min(max(len(result.failed), 1), MAX_FAILED_EXIT)
+    counts = {s: list(result.splits.values()).count(s) for s in ("train", "test")}
+    print(f"wrote {result.out}: {len(result.imported)} takes ({counts['train']} train, {counts['test']} test), "
+          f"{2 * len(result.imported)} clips with mirrors; {len(result.failed)} failed")
+    _print_clusters(result.out)
+    return min(len(result.failed), MAX_FAILED_EXIT)
+
+
+def cmd_export_bvh(args: argparse.Namespace) -> None:
+    from motions.bvh_export import clip_to_bvh, export_takes
+    from motions.clip import atomic_write_bytes, load_clip
+    from motions.dataset import load_dataset
+
+    src = Path(args.src)
+    if src.is_dir():
+        ds = load_dataset(src)
+        names = [r["file"] for r in ds.manifest["clips"]]
+        originals = [(Path(n).stem, c) for n, c in zip(names, ds.clips) if not c.mirrored]
+        if args.takes is not None:
+            if args.takes < 1:
+                raise CommandError(f"--takes must be at least 1, got {args.takes}")
+            originals = originals[:args.takes]
+        csv_path = export_takes(originals, args.out, progress=_progress("writing takes"))
+        print(f"wrote {len(originals)} takes and {csv_path} (targets in file coordinates: cm, y up) to {args.out}")
+        return
+    if Path(args.out).suffix.lower() != ".bvh":
+        raise CommandError(f"--out must end in .bvh for one clip, got {args.out}")
+    atomic_write_bytes(Path(args.out), clip_to_bvh(load_clip(src)).encode())
+    print(f"wrote {args.out}")
 
 
 def cmd_figures(args: argparse.Namespace) -> None:
@@ -388,24 +448,33 @@ def _add_evaluation_commands(sub) -> None:
 
 
 def _add_data_commands(data) -> None:
-    """data synth, import-bvh, clusters, figures, validate."""
+    """data synth, import-bvh, export-bvh, clusters, figures, validate."""
     p = data.add_parser("synth", help="generate the synthetic pointing dataset")
     p.add_argument("--seed", type=int, default=0, help="random seed (0 gives the shipped dataset)")
     p.add_argument("--out", required=True, help="output dataset folder")
     p.set_defaults(func=cmd_synth)
 
-    p = data.add_parser("import-bvh", help="retarget a BVH pointing clip onto the humanoid")
-    p.add_argument("file", help="the BVH file")
-    p.add_argument("--target", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
-                   help="pointing target in the BVH file's coordinates and units")
+    p = data.add_parser("import-bvh", help="retarget a BVH pointing take, or a folder of takes into a dataset")
+    p.add_argument("file", help="a BVH file, or a folder of takes (with --targets and --out DATASET)")
+    p.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="one file: the pointing target in the BVH file's coordinates and units")
+    p.add_argument("--targets", help="a folder: CSV of file,x,y,z[,hand] per take (file coordinates and units)")
+    p.add_argument("--test", type=float, default=0.2, help="a folder: share of takes held out for test (default 0.2)")
+    p.add_argument("--seed", type=int, default=0, help="a folder: seed of the train/test split")
     p.add_argument("--hand", choices=("right", "left"), help="pointing hand (default: the wrist that moves most)")
-    p.add_argument("--map", help="joint-map YAML (keypoint: BVH joint); default: try Motive and CMU naming")
+    p.add_argument("--map", help="joint-map YAML (keypoint: BVH joint); default: told from names and hierarchy")
     p.add_argument("--up", choices=("y", "z", "auto"), default="auto",
                    help="the file's up axis (default auto: the axis along which the head is above the pelvis)")
     p.add_argument("--scale", type=float, help="file units → metres (default: from the skeleton height)")
-    p.add_argument("--out", help="output clip (.npz); default <file stem>.npz here")
+    p.add_argument("--out", help="one file: output clip (.npz; default <file stem>.npz here); a folder: the dataset")
     p.add_argument("--dry-run", action="store_true", help="print the joints, up axis and units chosen, and stop")
     p.set_defaults(func=cmd_import_bvh)
+
+    p = data.add_parser("export-bvh", help="write a clip, or a dataset's original clips, as BVH takes")
+    p.add_argument("src", help="a clip (.npz) or a dataset folder")
+    p.add_argument("--out", required=True, help="a .bvh file (one clip) or a folder (takes + targets.csv)")
+    p.add_argument("--takes", type=int, help="a dataset: only its first N original clips")
+    p.set_defaults(func=cmd_export_bvh)
 
     p = data.add_parser("clusters", help="(re)compute a dataset's target clusters (clusters.json)")
     p.add_argument("dir", help="dataset folder")
@@ -473,7 +542,7 @@ def main(argv: list[str] | None = None) -> int:
 
         torch.set_num_threads(1)  # 2-core machines: oversubscribed torch threads collapse throughput
     try:
-        args.func(args)
+        code = args.func(args)
     except KeyboardInterrupt:  # Ctrl-C: one line; outputs are written to temporary names, so nothing is half-done
         print("pointing: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -482,7 +551,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"pointing: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    return 0
+    return code if isinstance(code, int) else 0
 
 
 TORCH_COMMANDS = ("train", "main", "point", "eval", "render", "study")

@@ -6,10 +6,10 @@ the offset. Retargeting (``retarget_bvh``):
 
 1. world joint positions by BVH forward kinematics, converted to our axes (z up, facing +x, left +y)
    from the file's up axis and the facing of its first frame, and to metres (``scale``);
-2. per frame, a *direction-preserving* target skeleton: starting at the pelvis, each keypoint is
-   placed at its parent plus our segment length along the BVH segment direction, so the arm's
-   directions, and hence the pointing angle, carry over whatever the actor's proportions;
-3. mink IK on the full-body model (free root), warm-started frame to frame, meets those targets.
+2. the body by IK to a *direction-preserving* goal skeleton (each keypoint at its parent plus our
+   segment length along the file's segment direction, whatever the actor's proportions), the arms
+   in closed form from the file's upper-arm, forearm and hand directions, so the elbow angle and
+   the pointing direction carry over exactly (:mod:`motions.retarget`).
 
 Joint maps (YAML, keypoint → BVH joint; ``<joint>/end`` names the joint's End Site) ship for Motive
 and CMU naming (``motions/bvh_maps``); the importer picks the one that fits or takes ``map_path``.
@@ -24,29 +24,16 @@ import re
 from pathlib import Path
 from typing import Callable
 
-import mink
 import numpy as np
 import yaml
 
 from motions.clip import Clip
-from motions.humanoid import build_model, keypoint_names
+from motions.humanoid import keypoint_names
+from motions.retarget import solve_retarget
 from motions.kinematics import farthest_travelling_hand, full_body_kinematics, full_body_qpos_names
 from motions.skeleton import REQUIRED_ROLES, BVHError  # noqa: F401  (BVHError re-exported: motions.bvh.BVHError)
 
 MAP_DIR = Path(__file__).resolve().parent / "bvh_maps"
-PARENT = {
-    "spine": "pelvis", "chest": "spine", "neck": "chest", "head": "neck",
-    **{f"{s}_{k}": f"{s}_{p}" for s in ("right", "left") for k, p in
-       (("elbow", "shoulder"), ("wrist", "elbow"), ("index_tip", "wrist"), ("knee", "hip"),
-        ("ankle", "knee"), ("toe", "ankle"))},
-    **{f"{s}_shoulder": "chest" for s in ("right", "left")},
-    **{f"{s}_hip": "pelvis" for s in ("right", "left")},
-}
-"""Parent keypoint of each keypoint in the retargeting tree (pelvis is the root)."""
-ROLE_COST = {"pelvis": 1.0, "spine": 0.3, "chest": 0.5, "neck": 0.3, "head": 0.3}
-"""IK position cost per keypoint; arm and leg keypoints default to 1.0."""
-
-
 MAX_BVH_VALUE = 1e6
 """Largest |value| a MOTION channel may hold (positions in file units, rotations in degrees)."""
 
@@ -222,6 +209,13 @@ def bvh_positions(bvh: BVH) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray
     return joints, ends
 
 
+def rest_keypoints(bvh: BVH, joint_map: dict[str, tuple[str, bool]]) -> dict[str, np.ndarray]:
+    """Each mapped keypoint's position (3,) in the file's rest pose (every channel zero), file axes."""
+    rest = dataclasses.replace(bvh, motion=np.zeros((1, bvh.motion.shape[1])))
+    joints, ends = bvh_positions(rest)
+    return {k: (ends if end else joints)[name][0] for k, (name, end) in joint_map.items()}
+
+
 def _normalise_name(name: str) -> str:
     """Drop a Motive asset prefix ("Skeleton_Hip", "Actor:Hip") for matching."""
     return re.split(r"[:|]", name)[-1].split("_", 1)[-1] if re.search(r"[:_|]", name) else name
@@ -327,6 +321,7 @@ def retarget_bvh(
     up: str = "auto",
     scale: float | None = None,
     iterations_per_frame: int = 20,
+    solve_fps: float = 30.0,
     progress: Callable[[int, int], None] | None = None,
 ) -> Clip:
     """Import a BVH pointing clip.
@@ -340,7 +335,9 @@ def retarget_bvh(
         up: the file's up axis, ``"y"`` (Motive, most BVH), ``"z"``, or ``"auto"`` (the axis along
             which the head is above the pelvis in frame 0; motions.skeleton.detect_up_and_scale).
         scale: file units → metres; by default from the head's height in frame 0 (m, cm, in or mm).
-        iterations_per_frame: IK iterations per frame (warm-started).
+        iterations_per_frame: IK iterations per solved body frame (warm-started).
+        solve_fps: the rate the body IK runs at, interpolated in between; the arms are solved in
+            closed form at every frame (motions.retarget).
         progress: called with (frames done, total) while retargeting.
     """
     path = Path(path)
@@ -357,6 +354,7 @@ def retarget_bvh(
     rotation, origin = _to_our_axes(points, up)
     convert = lambda p: (np.asarray(p) - origin) @ rotation.T * scale  # noqa: E731
     points = {k: convert(v) for k, v in points.items()}
+    rest = {k: v @ rotation.T for k, v in rest_keypoints(bvh, joint_map).items()}  # the file's rest pose, our axes (directions only)
     target_ours = convert(np.asarray(target, dtype=np.float64))
 
     if hand is None:
@@ -364,15 +362,15 @@ def retarget_bvh(
     if hand not in ("right", "left"):
         raise BVHError(f"hand must be 'right' or 'left', got {hand!r}")
 
-    qpos = _solve_retarget(points, iterations_per_frame, progress)
+    qpos = solve_retarget(points, rest, 1.0 / bvh.frame_time, iterations_per_frame, solve_fps, progress)
     fk = full_body_kinematics()
     keypoints = fk.keypoints(qpos)
     wrist = keypoints[:, fk.keypoint_names.index(f"{hand}_wrist")]
     params = {
-        "importer": "bvh-direction-retarget-1",
+        "importer": "bvh-direction-retarget-2",
         "file": path.name, "joint_map": {k: v[0] + ("/end" if v[1] else "") for k, v in joint_map.items()},
         "up": up, "scale": scale, "detected": detected, "target_file_coordinates": [float(v) for v in target],
-        "iterations_per_frame": iterations_per_frame,
+        "iterations_per_frame": iterations_per_frame, "solve_fps": solve_fps,
     }
     return Clip(
         fps=1.0 / bvh.frame_time, qpos=qpos.astype(np.float32).astype(np.float64),
@@ -394,57 +392,3 @@ def detect_phase_bounds(wrist: np.ndarray, low: float = 0.1, high: float = 0.9) 
     above_low = np.flatnonzero(d > low * d.max())
     above_high = np.flatnonzero(d > high * d.max())
     return np.array([above_low[0], above_high[0], above_high[-1], above_low[-1]], dtype=np.int64)
-
-
-def _solve_retarget(points: dict[str, np.ndarray], iterations: int,
-                    progress: Callable[[int, int], None] | None = None) -> np.ndarray:
-    """Per-frame IK to the direction-preserving target skeleton; returns (T, 37) qpos."""
-    model = build_model("full_body")
-    fk = full_body_kinematics()
-    rest = fk.keypoints(model.qpos0)[0]
-    rest_of = {n: rest[i] for i, n in enumerate(fk.keypoint_names)}
-    T = next(iter(points.values())).shape[0]
-    wanted = {k for k in PARENT if k in points or k in ("spine", "neck")}
-    order = ["pelvis"]
-    while len(order) <= len(wanted):  # parents before children
-        order += sorted(k for k in wanted if k not in order and PARENT[k] in order)
-
-    def source_of(key: str) -> str | None:
-        """The nearest mapped ancestor-or-self of a keypoint (to take directions from)."""
-        while key is not None and key not in points:
-            key = PARENT.get(key)
-        return key
-
-    tasks = {k: mink.FrameTask(k, "site", position_cost=ROLE_COST.get(k, 1.0), orientation_cost=0.0)
-             for k in order}
-    posture = mink.PostureTask(model, cost=1e-3)
-    posture.set_target(model.qpos0)
-    limits = [mink.ConfigurationLimit(model)]
-    cfg = mink.Configuration(model)
-    cfg.update(model.qpos0.copy())
-    out = np.empty((T, model.nq))
-    for t in range(T):
-        goal = {"pelvis": points["pelvis"][t]}
-        for k in order[1:]:
-            parent = PARENT[k]
-            a, b = source_of(parent), (k if k in points else None)
-            length = np.linalg.norm(rest_of[k] - rest_of[parent])
-            if b is None or a is None or a == b:
-                direction = rest_of[k] - rest_of[parent]  # unmapped: keep our rest offset
-            else:
-                direction = points[b][t] - points[a][t]
-            norm = np.linalg.norm(direction)
-            goal[k] = goal[parent] + (length * direction / norm if norm > 1e-9 else 0.0)
-        for k, task in tasks.items():
-            task.set_target(mink.SE3.from_translation(goal[k]))
-        for _ in range(iterations if t else 5 * iterations):
-            v = mink.solve_ik(cfg, list(tasks.values()) + [posture], dt=0.1, solver="daqp",
-                              damping=1e-3, limits=limits)
-            cfg.integrate_inplace(v, 0.1)
-        out[t] = cfg.q
-        if progress:
-            progress(t + 1, T)
-    quat = out[:, 3:7]
-    out[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-    return out
-

@@ -149,6 +149,12 @@ def _partition_with(targets: np.ndarray, k: int, base_bandwidth: float) -> tuple
     return _merge_to(targets, lo_labels, k), lo * base_bandwidth, "meanshift+merge"
 
 
+def feasible_counts(num_train: int) -> tuple[int, ...]:
+    """The :data:`REQUESTED_COUNTS` that ``num_train`` training targets can be split into (a small
+    imported dataset has no 8-cluster partition; its K8 tasks say so)."""
+    return tuple(k for k in REQUESTED_COUNTS if k <= num_train)
+
+
 def compute_clusters(train_files: Sequence[str], train_targets: np.ndarray,
                      requested: Sequence[int] = REQUESTED_COUNTS) -> TargetClusters:
     """The natural partition and one per requested count (see the module docstring)."""
@@ -204,7 +210,8 @@ def clusters_json(clusters: TargetClusters) -> bytes:
 def cluster_files(entries: Sequence[tuple]) -> dict[str, bytes]:
     """Extra dataset files for :func:`motions.dataset.write_dataset` entries: ``{"clusters.json": ...}``."""
     train = [(name, clip) for name, clip, split, *_ in entries if split == "train"]
-    clusters = compute_clusters([n for n, _ in train], np.array([c.target for _, c in train]))
+    clusters = compute_clusters([n for n, _ in train], np.array([c.target for _, c in train]),
+                                feasible_counts(len(train)))
     return {CLUSTERS_FILE: clusters_json(clusters)}
 
 
@@ -221,7 +228,7 @@ def write_clusters(root: str | os.PathLike) -> Path:
     root = Path(root)
     files, targets = _train_records(root)
     path = root / CLUSTERS_FILE
-    atomic_write_bytes(path, clusters_json(compute_clusters(files, targets)))
+    atomic_write_bytes(path, clusters_json(compute_clusters(files, targets, feasible_counts(len(files)))))
     return path
 
 
@@ -244,7 +251,7 @@ def load_clusters(root: str | os.PathLike = DEFAULT_DATASET) -> TargetClusters:
     files, targets = _train_records(root)
     path = root / CLUSTERS_FILE
     if not path.is_file():
-        return compute_clusters(files, targets)
+        return compute_clusters(files, targets, feasible_counts(len(files)))
     try:
         doc = json.loads(path.read_text())
         clusters = _from_json(doc, targets)

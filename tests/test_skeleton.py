@@ -202,10 +202,6 @@ def _rotation(axis, degrees: float) -> np.ndarray:
     return Rotation.from_rotvec(np.radians(degrees) * np.asarray(axis, dtype=float)).as_matrix()
 
 
-@pytest.mark.xfail(strict=True, reason="issue 18, open: every convention is told right and imports the same way, "
-                   "but the retargeting IK leaves the elbow 4-11° more flexed than the file (3.7° at a T-pose "
-                   "frame; 45.9° for 35°): joint limits or the IK's tasks, next to fix. strict: a pass fails the "
-                   "suite, so this mark is removed when it is fixed")
 @pytest.mark.parametrize("convention,pose,up,units", CASES, ids=[c[0] for c in CASES])
 def test_each_convention_imports_with_the_arm_angles_of_the_file(tmp_path, convention, pose, up, units):
     """The right arm rises to point forward and up while the elbow bends; the imported clip's elbow
@@ -220,7 +216,7 @@ def test_each_convention_imports_with_the_arm_angles_of_the_file(tmp_path, conve
         yaw = _rotation([0, 0, 1], 80.0 * f)
         lift = _rotation([1, 0, 0], -(40.0 + (45.0 if pose == "A" else 0.0)) * f)  # the right arm goes up
         upper.append(yaw @ lift)
-    fore = [_rotation([0, 0, 1], 35.0 * f) for f in raise_deg]  # the elbow bends inward
+    fore = [_rotation([1, 0, 0], -35.0 * f) for f in raise_deg]  # the elbow bends, the forearm rising (as in pointing)
     motion = {"right_shoulder": np.array(upper), "right_elbow": np.array(fore)}
     text, expect = _skeleton_text(convention, pose, up, units, motion=motion, frames=frames)
     path = tmp_path / f"{convention}.bvh"
