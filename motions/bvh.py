@@ -376,7 +376,7 @@ def retarget_bvh(
         fps=1.0 / bvh.frame_time, qpos=qpos.astype(np.float32).astype(np.float64),
         qpos_names=full_body_qpos_names(), keypoints=keypoints, keypoint_names=fk.keypoint_names,
         target=target_ours, hand=hand, phase_bounds=detect_phase_bounds(wrist), mirrored=False,
-        source=f"bvh:{path.stem}", params=params,
+        source=f"bvh:{path.name}", params=params,
     )
 
 

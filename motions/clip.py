@@ -62,7 +62,7 @@ class Clip:
     mirrored: bool
     """True when this clip is the left/right mirror of another."""
     source: str
-    """``"synthetic"`` or ``"bvh:<name>"``."""
+    """``"synthetic"`` or ``"bvh:<file>"`` (the take as its folder import names it, else the file name)."""
     params: dict = dataclasses.field(default_factory=dict)
     """Generator or importer parameters and per-clip facts (JSON-serialisable)."""
 

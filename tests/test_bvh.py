@@ -24,7 +24,7 @@ def test_bvh_forward_kinematics_hand_computed():
 
 def test_import_fixture(tmp_path):
     clip = retarget_bvh(FIXTURE, target=[-18, 138, 200])
-    assert clip.source == "bvh:point_right_cmu" and clip.hand == "right" and clip.fps == pytest.approx(10)
+    assert clip.source == "bvh:point_right_cmu.bvh" and clip.hand == "right" and clip.fps == pytest.approx(10)
     # the target: 2 m in front, 0.18 m to the right, at 1.38 m (cm → m, Y-up/+Z-forward → our axes)
     np.testing.assert_allclose(clip.target, [2.0, -0.18, 1.38], atol=0.02)
     r = pointing_reward(clip.keypoint("right_elbow"), clip.keypoint("right_wrist"), clip.target)
@@ -34,7 +34,7 @@ def test_import_fixture(tmp_path):
     fore = clip.keypoint("right_wrist")[4] - clip.keypoint("right_elbow")[4]
     assert fore[0] / np.linalg.norm(fore) > 0.99
     save_clip(clip, tmp_path / "c.npz")
-    assert load_clip(tmp_path / "c.npz").source == "bvh:point_right_cmu"
+    assert load_clip(tmp_path / "c.npz").source == "bvh:point_right_cmu.bvh"
 
 
 def test_custom_map_and_unknown_skeleton(tmp_path):

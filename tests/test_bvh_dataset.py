@@ -100,8 +100,8 @@ def test_split_is_seeded_and_keeps_both_splits():
 
 def test_a_folder_of_takes_becomes_a_dataset_that_trains(tmp_path):
     """3 takes (exported from the shipped clips) + a corrupt take + a take the CSV does not list: the
-    bad ones are named, the rest import (exit status 2 = two failed), and the dataset validates,
-    registers tasks, and trains experiments/smoke.yaml with --set env.dataset."""
+    bad ones are named, the rest import (exit status 2 = two failed), and the dataset validates, has
+    figures, registers tasks, and trains experiments/smoke.yaml with --set env.dataset."""
     takes = tmp_path / "session"
     r = _cli("data", "export-bvh", ROOT / "motions" / "synthetic", "--out", takes, "--takes", 3)
     assert r.returncode == 0, r.stderr
@@ -132,6 +132,8 @@ def test_a_folder_of_takes_becomes_a_dataset_that_trains(tmp_path):
 
     r = _cli("data", "validate", out)
     assert r.returncode == 0 and json.loads(r.stdout)["train"] == 4, r.stderr
+    r = _cli("data", "figures", out, "--out", tmp_path / "figures.png")
+    assert r.returncode == 0 and (tmp_path / "figures.png").stat().st_size > 10_000, r.stderr
     r = _cli("tasks", "--dataset", out, "--json")
     tasks = {t["task"]: t["clips"] for t in json.loads(r.stdout)}
     assert tasks["Pointing-All-v0"] == 4 and tasks["Pointing-K3-Cluster0-v0"] >= 1

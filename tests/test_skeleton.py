@@ -204,35 +204,38 @@ def _rotation(axis, degrees: float) -> np.ndarray:
 
 @pytest.mark.parametrize("convention,pose,up,units", CASES, ids=[c[0] for c in CASES])
 def test_each_convention_imports_with_the_arm_angles_of_the_file(tmp_path, convention, pose, up, units):
-    """The right arm rises to point forward and up while the elbow bends; the imported clip's elbow
-    flexion and forearm elevation match the file's own kinematics (computed here, independently of
-    motions.bvh: rotations composed down the chain) within 5°."""
+    """The right arm rises to point forward and up while its elbow bends 35°; the left arm swings
+    forward and a little up while its elbow bends 70°. The imported clip's elbow flexion and forearm
+    elevation match the file's own kinematics (computed here, independently of motions.bvh:
+    rotations composed down the chain) within 5°, on both arms and every frame (6 frames at 120 fps:
+    the body is solved at frames 0, 4 and 5 and interpolated between)."""
     from motions.bvh import retarget_bvh
 
-    frames = 4
+    frames = 6
     raise_deg = np.linspace(0.0, 1.0, frames)
-    upper = []
-    for f in raise_deg:  # turn the arm from the side to the front (about z) and lift it (about the forward axis)
-        yaw = _rotation([0, 0, 1], 80.0 * f)
-        lift = _rotation([1, 0, 0], -(40.0 + (45.0 if pose == "A" else 0.0)) * f)  # the right arm goes up
-        upper.append(yaw @ lift)
-    fore = [_rotation([1, 0, 0], -35.0 * f) for f in raise_deg]  # the elbow bends, the forearm rising (as in pointing)
-    motion = {"right_shoulder": np.array(upper), "right_elbow": np.array(fore)}
+    a_pose = 45.0 if pose == "A" else 0.0
+    # per side: (turn from the side to the front about z, lift about the forward axis, elbow bend)
+    plan = {"right": (80.0, -(40.0 + a_pose), -35.0), "left": (-50.0, 15.0 + a_pose, 70.0)}
+    upper = {side: [_rotation([0, 0, 1], yaw * f) @ _rotation([1, 0, 0], lift * f) for f in raise_deg]
+             for side, (yaw, lift, _) in plan.items()}
+    fore = {side: [_rotation([1, 0, 0], bend * f) for f in raise_deg] for side, (_, _, bend) in plan.items()}
+    motion = {f"{side}_{k}": np.array(v[side]) for side in plan for k, v in (("shoulder", upper), ("elbow", fore))}
     text, expect = _skeleton_text(convention, pose, up, units, motion=motion, frames=frames)
     path = tmp_path / f"{convention}.bvh"
     path.write_text(text)
-    clip = retarget_bvh(path, target=[0.0, 0.0, 0.0], hand="right", iterations_per_frame=40)
-    # the file's own kinematics, in our frame: the shoulder fixed, the forearm and hand offsets rotated
+    clip = retarget_bvh(path, target=[0.0, 0.0, 0.0], hand="right")
     off = expect["_offsets"]
-    fore_off = off[expect["right_elbow"]]
-    twist = [n for n in off if n.endswith(("ForeArmTwist", "ForeArmRoll")) and n.startswith(("Right", "mixamorig:Right"))]
-    hand_off = off[expect["right_wrist"]] + (off[twist[0]] if twist else 0.0)
-    s = np.zeros((frames, 3))
-    e = np.array([s[t] + upper[t] @ fore_off for t in range(frames)])
-    w = np.array([e[t] + upper[t] @ fore[t] @ hand_off for t in range(frames)])
-    flex_file, elev_file = _arm_angles(s, e, w)
-    kp = {n: clip.keypoints[:, clip.keypoint_names.index(f"right_{n}")] for n in ("shoulder", "elbow", "wrist")}
-    flex_ours, elev_ours = _arm_angles(kp["shoulder"], kp["elbow"], kp["wrist"])
-    np.testing.assert_allclose(flex_ours, flex_file, atol=5.0, err_msg=f"{convention}: elbow flexion")
-    np.testing.assert_allclose(elev_ours, elev_file, atol=5.0, err_msg=f"{convention}: forearm elevation")
-    assert np.ptp(elev_file) > 30.0 and np.ptp(flex_file) > 25.0  # the motion is not a rest pose
+    for side, word in (("right", "Right"), ("left", "Left")):
+        # the file's own kinematics, in our frame: the shoulder fixed, the forearm and hand offsets rotated
+        fore_off = off[expect[f"{side}_elbow"]]
+        twist = [n for n in off if n.endswith(("ForeArmTwist", "ForeArmRoll")) and word in n]
+        hand_off = off[expect[f"{side}_wrist"]] + (off[twist[0]] if twist else 0.0)
+        s = np.zeros((frames, 3))
+        e = np.array([s[t] + upper[side][t] @ fore_off for t in range(frames)])
+        w = np.array([e[t] + upper[side][t] @ fore[side][t] @ hand_off for t in range(frames)])
+        flex_file, elev_file = _arm_angles(s, e, w)
+        kp = {n: clip.keypoints[:, clip.keypoint_names.index(f"{side}_{n}")] for n in ("shoulder", "elbow", "wrist")}
+        flex_ours, elev_ours = _arm_angles(kp["shoulder"], kp["elbow"], kp["wrist"])
+        np.testing.assert_allclose(flex_ours, flex_file, atol=5.0, err_msg=f"{convention} {side}: elbow flexion")
+        np.testing.assert_allclose(elev_ours, elev_file, atol=5.0, err_msg=f"{convention} {side}: forearm elevation")
+        assert np.ptp(elev_file) > 10.0 and np.ptp(flex_file) > 30.0  # the motion is not a rest pose
