@@ -40,6 +40,7 @@ setup(
         "httpx>=0.27",  # FastAPI's TestClient (pointing study simulate drives the app in-process)
     ],
     # playwright drives Debian's /usr/bin/chromium (apt install chromium); never `playwright install`
-    extras_require={"test": ["pytest>=8", "playwright>=1.40"]},
+    # ray: `pointing train --ray` (experiments/fanout.py; docs/scaling.md); the tests run it on a local instance
+    extras_require={"test": ["pytest>=8", "playwright>=1.40", "ray>=2.9"], "ray": ["ray>=2.9"]},
     entry_points={"console_scripts": ["pointing = experiments.cli:main"]},
 )

@@ -325,10 +325,12 @@ def cmd_main(args: argparse.Namespace) -> None:
     from pointing_task.evaluation.report import build_report
     from pointing_task.evaluation.run import evaluate, print_progress
 
+    if args.workers < 1:
+        raise CommandError(f"--workers must be at least 1, got {args.workers}")
     runs = {}
     for given in args.experiments:  # a name in experiments/ (discovered) or a path to a YAML
         exp = load_experiment(experiment_path(given))
-        folder, trained = train_or_load(exp, args.out, train=args.train)
+        folder, trained = train_or_load(exp, args.out, train=args.train, workers=args.workers)
         print(f"{exp['name']}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
         runs[exp["name"]] = folder
     systems = ["gt_nn", "ik", *runs]
@@ -340,11 +342,13 @@ def cmd_main(args: argparse.Namespace) -> None:
     print(f"wrote {out / 'eval'}/metrics.json and {out / 'report.pdf'}")
 
 
-def cmd_train(args: argparse.Namespace) -> None:
+def cmd_train(args: argparse.Namespace) -> int | None:
     from experiments.config import load_experiment
     from experiments.kinds import experiment_kind
 
     exp = load_experiment(args.experiment, args.set)
+    if args.seeds != 1 or args.workers != 1 or args.ray:
+        return _train_fanout(exp, args)
     for facts in experiment_kind(exp).train(exp, args.out, resume=args.resume, verbose=args.verbose):
         if "steps" in facts:  # MoGlow
             kept = facts["kept"]
@@ -355,6 +359,39 @@ def cmd_train(args: argparse.Namespace) -> None:
             print(f"{facts['task']}: {facts['iterations']} iterations, {facts['samples'] / 1e6:.2f} M samples, "
                   f"{facts['seconds'] / 60:.1f} min")
     print(f"run {Path(args.resume) if args.resume else Path(args.out) / exp['name']}")
+
+
+def _train_fanout(exp: dict, args: argparse.Namespace) -> int:
+    """train --seeds N --workers W [--ray ADDRESS]: every (policy × seed) as a job (experiments/fanout.py);
+    exit status = the number of failed jobs."""
+    from experiments.fanout import pending, plan_jobs, run_jobs, threads_per_worker
+
+    if exp.get("model", "amp") != "amp":
+        raise CommandError(f"--seeds/--workers/--ray fan out AMP experiments; {exp['name']} is {exp['model']}")
+    out = Path(args.out)
+    if args.resume:
+        folder = Path(args.resume)
+        if folder.name != exp["name"] or not folder.is_dir():
+            raise CommandError(f"--resume with --seeds/--workers takes the experiment's run folder "
+                               f"(.../{exp['name']}), got {folder}")
+        out = folder.parent
+    jobs = plan_jobs(exp, out, args.seeds)
+    todo = pending(jobs, exp) if args.resume else jobs
+    if not todo:
+        raise CommandError(f"{out / exp['name']}: every job has trained the experiment's {exp['iterations']} "
+                           f"iterations; --set iterations=N (the total) to train further")
+    where = f"Ray ({args.ray})" if args.ray else f"{args.workers} local worker(s)"
+    print(f"{exp['name']}: {len(todo)} job(s) of {len(jobs)} ({args.seeds} seed(s) × {len(jobs) // args.seeds} "
+          f"polic{'y' if len(jobs) == args.seeds else 'ies'}) on {where}, "
+          f"{threads_per_worker(args.workers)} thread(s) each", flush=True)
+    results, failures = run_jobs(exp, todo, args.workers, ray_address=args.ray, resume=bool(args.resume))
+    for name, error in failures.items():
+        print(f"failed: {name}: {error.strip()}", file=sys.stderr)
+    for name, facts in results.items():
+        print(f"{name}: kept iteration {facts['kept_iteration']} of {facts['iterations']}, "
+              f"{facts['seconds'] / 60:.1f} min")
+    print(f"run {out / exp['name']}: {len(results)} job(s) done, {len(failures)} failed")
+    return min(len(failures), MAX_FAILED_EXIT)
 
 
 def _add_evaluation_size_args(p: argparse.ArgumentParser) -> None:
@@ -384,6 +421,12 @@ def _add_run_commands(sub) -> None:
     p.add_argument("--verbose", action="store_true",
                    help="also show rsl-rl's model dumps and per-iteration tables (default: a progress bar)")
     p.add_argument("--out", default="runs", help="runs folder (default runs/)")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="train each policy with N seeds (seed, seed+1, ...) into <out>/<name>/seed<k>/ (default 1)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="jobs (policy × seed) at a time in local processes, cores/W threads each (default 1)")
+    p.add_argument("--ray", metavar="ADDRESS",
+                   help="run the jobs on Ray: auto (a running cluster), local, or ray://HOST:PORT (docs/scaling.md)")
     p.set_defaults(func=cmd_train)
 
     from experiments.kinds import PAPER_EXPERIMENTS
@@ -393,6 +436,8 @@ def _add_run_commands(sub) -> None:
                    help="experiment names (any experiments/<name>.yaml) or paths to YAML files "
                         "(default: the paper's five AMP variants and moglow)")
     p.add_argument("--train", action="store_true", help="train even where runs/ or shipped policies exist")
+    p.add_argument("--workers", type=int, default=1,
+                   help="policies trained side by side in local processes, cores/W threads each (default 1)")
     p.add_argument("--out", default="runs", help="runs folder: <name>/ policies, eval/, report.pdf")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed")
     p.add_argument("--study", help="a perceptual-study database (SQLite) or analysis folder: the report judges "

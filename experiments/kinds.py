@@ -37,9 +37,10 @@ class ExperimentKind:
         raise NotImplementedError
 
     def train(self, exp: dict, out: str | os.PathLike, resume: str | os.PathLike | None = None,
-              verbose: bool = False) -> list[dict]:
+              verbose: bool = False, workers: int = 1) -> list[dict]:
         """Train (or continue) the run ``out/<name>``; the train.json facts of what was trained
-        (``verbose``: the learner's own per-iteration output too)."""
+        (``verbose``: the learner's own per-iteration output too; ``workers``: its parts at a time,
+        where it has several)."""
         raise NotImplementedError
 
     def finished(self, folder: str | os.PathLike, exp: dict) -> bool:
@@ -77,7 +78,18 @@ class AMPExperiment(ExperimentKind):
 
         return load_amp_experiment(raw, where)
 
-    def train(self, exp, out, resume=None, verbose=False):
+    def train(self, exp, out, resume=None, verbose=False, workers=1):
+        if workers > 1:  # the policies side by side (experiments/fanout.py)
+            from experiments.fanout import pending, plan_jobs, run_jobs
+
+            out = Path(resume).parent if resume is not None else Path(out)
+            jobs = plan_jobs(exp, out, seeds=1)
+            results, failures = run_jobs(exp, pending(jobs, exp) if resume is not None else jobs, workers,
+                                         resume=resume is not None)
+            if failures:
+                raise ExperimentError(f"{exp['name']}: {len(failures)} polic(ies) failed: " +
+                                      "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
+            return [results.get(j.name) or _train_json(j.run) for j in jobs]
         from experiments.train import train_experiment
 
         return train_experiment(exp, out, resume=resume, verbose=verbose)
@@ -101,7 +113,7 @@ class MoGlowExperiment(ExperimentKind):
 
         return load_moglow_experiment({**raw, "model": self.model}, where)
 
-    def train(self, exp, out, resume=None, verbose=False):
+    def train(self, exp, out, resume=None, verbose=False, workers=1):  # one model: workers do not apply
         from experiments.moglow_train import train_moglow
 
         return [train_moglow(exp, out, resume=resume)]
@@ -114,6 +126,12 @@ class MoGlowExperiment(ExperimentKind):
         from moglow.checkpoint import CHECKPOINT
 
         return [folder / "config.yaml"] if (folder / CHECKPOINT).exists() else []
+
+
+def _train_json(run: Path) -> dict:
+    import json
+
+    return json.loads((run / "train.json").read_text())
 
 
 def _same_experiment(config: Path, exp: dict) -> bool:
@@ -158,21 +176,22 @@ def experiment_path(name_or_path: str) -> Path:
 
 
 def train_or_load(exp: dict, out: str | os.PathLike, shipped: str | os.PathLike | None = None,
-                  train: bool = False) -> tuple[Path, bool]:
+                  train: bool = False, workers: int = 1) -> tuple[Path, bool]:
     """The run folder of the experiment and whether it was trained now: ``out/<name>`` if finished
     there, else the shipped folder (default ``experiments/policies/<name>``) if finished, else train
     into ``out/<name>`` (always when ``train``). An interrupted run of the same experiment in
-    ``out/<name>`` is resumed from its checkpoints, not started again."""
+    ``out/<name>`` is resumed from its checkpoints, not started again. ``workers``: policies trained
+    side by side (experiments/fanout.py)."""
     kind = experiment_kind(exp)
     local = Path(out) / exp["name"]
     shipped = Path(shipped) if shipped is not None else SHIPPED_POLICIES / exp["name"]
     if kind.interrupted(local, exp):
         print(f"{exp['name']}: resuming the interrupted run in {local}", file=sys.stderr, flush=True)
-        kind.train(exp, out, resume=local)
+        kind.train(exp, out, resume=local, workers=workers)
         return local, True
     if not train:
         for folder in (local, shipped):
             if kind.finished(folder, exp):
                 return folder, False
-    kind.train(exp, out)
+    kind.train(exp, out, workers=workers)
     return local, True

@@ -255,13 +255,15 @@ def _quiet(verbose: bool):
     return stack
 
 
-def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, verbose: bool = False) -> dict:
-    """Train (or continue) one policy up to ``exp["iterations"]`` in all; return its train.json facts."""
+def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, verbose: bool = False,
+               bar: bool = True) -> dict:
+    """Train (or continue) one policy up to ``exp["iterations"]`` in all; return its train.json facts
+    (``bar``: the per-iteration progress bar on stderr; fan-out workers go without)."""
     with _quiet(verbose):
-        return _train_task(exp, task_id, run, resume)
+        return _train_task(exp, task_id, run, resume, bar)
 
 
-def _train_task(exp: dict, task_id: str, run: Path, resume: bool) -> dict:
+def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool = True) -> dict:
     from tqdm import tqdm
 
     from pointing_task import make_vec_env
@@ -317,7 +319,8 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool) -> dict:
                         kept=progress.kept["iteration"])
 
     # one learn() call per process: rsl-rl opens a new TensorBoard events file at every call
-    with tqdm(total=exp["iterations"], initial=first, desc=task_id, unit="it", file=sys.stderr) as bar:
+    with tqdm(total=exp["iterations"], initial=first, desc=task_id, unit="it", file=sys.stderr,
+              disable=not show_bar) as bar:
         use_update_threads(runner, exp["update_threads"], record=losses, on_update=after_update)
         learn_more(runner, total, continuing=resume, random_start=not resume)
     runner.export_policy_to_onnx(str(run), "policy.onnx")

@@ -19,20 +19,14 @@ experiment:
   algorithm:
     class_name: rsl_amp:AMPPPO
     num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
     entropy_coef: 0.0
     learning_rate: 5.0e-05
-    max_grad_norm: 1.0
-    schedule: fixed
-    desired_kl: 0.01
     amp_cfg:
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
+      input_noise: 1.0
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -54,6 +48,7 @@ experiment:
   update_threads: 2
   validate_every: 50
   validation_targets: 64
+  model: amp
 task: Pointing-K8-Cluster5-v0
 train_cfg:
   num_steps_per_env: 16
@@ -66,20 +61,14 @@ train_cfg:
   algorithm:
     class_name: rsl_amp:AMPPPO
     num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
     entropy_coef: 0.0
     learning_rate: 5.0e-05
-    max_grad_norm: 1.0
-    schedule: fixed
-    desired_kl: 0.01
     amp_cfg:
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
+      input_noise: 1.0
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -101,7 +90,7 @@ train_cfg:
   run_name: amp_pfnn_8
 env_cfg:
   embodiment: upper_body
-  dataset: /work/main/motions/synthetic
+  dataset: /tmp/wt/motions/synthetic
   num_clusters: 8
   cluster: 5
   control_hz: 30.0

@@ -1,0 +1,175 @@
+"""Fan-out: every (policy × seed) of an AMP experiment as an independent job, on a local process
+pool or on a Ray cluster (``pointing train EXP.yaml --seeds N --workers W [--ray ADDRESS]``).
+
+* **Jobs.** Seed k trains with the experiment's ``seed + k`` into ``<out>/<name>/seed<k>/<task>/``;
+  with one seed the run keeps its one-seed layout, ``<out>/<name>/<task>/``. A job is the
+  ordinary one-policy training (:func:`experiments.train.train_task`), checkpoints and keep-best
+  included, so a killed fan-out resumes job by job (``--resume``: finished jobs are kept, the rest
+  continue from their checkpoints or start).
+* **Threads.** W workers on C cores get ``max(1, C // W)`` threads each, for torch (collection and
+  the update) and the physics (``env.nthread``), so that workers × threads ≤ cores; 2-core machines oversubscribed
+  with 2 torch threads per process ran 20× slower (README).
+* **Local** workers are spawned processes (``concurrent.futures``, the ``spawn`` start method:
+  torch and MuJoCo state is not forked). **Ray** (``--ray auto`` or ``--ray ADDRESS``; the optional
+  extra ``pip install -e ".[ray]"``) runs each job as a task asking for its threads as CPUs; the
+  cluster's scheduler places them (docs/scaling.md). Either way the jobs share nothing but the run
+  folder, and the parent prints one line per job done (``jobs 3/16 done``).
+* **Failures.** A job that raises is reported by name with its error; the others finish; the
+  command's exit status is the number of failed jobs.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import os
+import sys
+import traceback
+from pathlib import Path
+from typing import Callable
+
+from experiments.errors import ExperimentError
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """One policy of one seed."""
+
+    task: str
+    seed_index: int
+    run: Path
+    """The task's run folder."""
+
+    @property
+    def name(self) -> str:
+        return f"seed{self.seed_index}/{self.task}"
+
+
+def seed_root(out: str | os.PathLike, exp: dict, seed_index: int, seeds: int) -> Path:
+    """The folder of one seed's policies: ``out/<name>/seed<k>`` (``out/<name>`` with one seed)."""
+    root = Path(out) / exp["name"]
+    return root if seeds == 1 else root / f"seed{seed_index}"
+
+
+def plan_jobs(exp: dict, out: str | os.PathLike, seeds: int) -> list[Job]:
+    """Every (seed, task) job of the experiment, seeds outermost."""
+    from experiments.amp_config import task_ids
+
+    if seeds < 1:
+        raise ExperimentError(f"--seeds must be at least 1, got {seeds}")
+    return [Job(task, k, seed_root(out, exp, k, seeds) / task) for k in range(seeds) for task in task_ids(exp)]
+
+
+def job_experiment(exp: dict, job: Job, threads: int) -> dict:
+    """The experiment as the job trains it: its seed, no more update threads than it has, and that
+    many physics threads (``env.nthread``; 0, every core, would oversubscribe)."""
+    exp = copy.deepcopy(exp)
+    exp["seed"] = int(exp["seed"]) + job.seed_index
+    exp["update_threads"] = max(1, min(int(exp["update_threads"]), threads))
+    exp["env"] = {**exp["env"], "nthread": threads}
+    return exp
+
+
+def threads_per_worker(workers: int, cores: int | None = None) -> int:
+    """Threads per worker so that workers × threads ≤ cores (at least 1)."""
+    cores = cores or os.cpu_count() or 1
+    return max(1, cores // max(1, workers))
+
+
+def _set_threads(threads: int) -> None:
+    """In a worker, before torch or MuJoCo do any work."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[var] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def run_job(exp: dict, job: Job, threads: int, resume: bool) -> dict:
+    """Train one job (in a worker); returns its train.json facts."""
+    from experiments.train import iterations_done, train_task
+
+    _set_threads(threads)
+    exp = job_experiment(exp, job, threads)
+    return train_task(exp, job.task, job.run, resume=resume and iterations_done(job.run) > 0, bar=False)
+
+
+def _job_or_error(exp: dict, job: Job, threads: int, resume: bool) -> tuple[dict | None, str | None]:
+    """:func:`run_job`, with its failure as (None, one line + traceback) instead of raising (so that a
+    pool or Ray returns it as a value and the other jobs go on)."""
+    try:
+        return run_job(exp, job, threads, resume), None
+    except Exception as e:  # noqa: BLE001  (every failure is the job's, reported by name)
+        return None, f"{type(e).__name__}: {e}\n{traceback.format_exc()}"
+
+
+def pending(jobs: list[Job], exp: dict) -> list[Job]:
+    """The jobs that still have iterations to train (``--resume``)."""
+    from experiments.train import iterations_done
+    from pointing_task.run_folder import RunFolder
+
+    return [j for j in jobs if iterations_done(j.run) < exp["iterations"]
+            or not RunFolder(j.run.parent).is_finished([j.task])]
+
+
+def run_jobs(exp: dict, jobs: list[Job], workers: int, ray_address: str | None = None, resume: bool = False,
+             report: Callable[[str], None] | None = None) -> tuple[dict[str, dict], dict[str, str]]:
+    """Run the jobs, ``workers`` at a time; ({job name: facts}, {job name: error}) once all are done."""
+    if workers < 1:
+        raise ExperimentError(f"--workers must be at least 1, got {workers}")
+    report = report or (lambda line: print(line, file=sys.stderr, flush=True))
+    threads = threads_per_worker(workers)
+    results: dict[str, dict] = {}
+    failures: dict[str, str] = {}
+
+    def done(job: Job, outcome: tuple[dict | None, str | None]) -> None:
+        facts, error = outcome
+        if error is None:
+            results[job.name] = facts
+        else:
+            failures[job.name] = error
+        report(f"jobs {len(results) + len(failures)}/{len(jobs)} done ({job.name}: "
+               + ("kept iteration {}".format(facts["kept_iteration"]) if error is None
+                  else "FAILED, " + error.splitlines()[0]) + ")")
+
+    if ray_address is not None:
+        _run_on_ray(exp, jobs, threads, resume, ray_address, done)
+    elif workers == 1:
+        for job in jobs:
+            done(job, _job_or_error(exp, job, threads, resume))
+    else:
+        import concurrent.futures
+        import multiprocessing
+
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_job_or_error, exp, job, threads, resume): job for job in jobs}
+            for future in concurrent.futures.as_completed(futures):
+                try:
+                    outcome = future.result()
+                except Exception as e:  # noqa: BLE001  (the worker process itself died)
+                    outcome = (None, f"{type(e).__name__}: the worker died ({e})")
+                done(futures[future], outcome)
+    return results, failures
+
+
+def _run_on_ray(exp: dict, jobs: list[Job], threads: int, resume: bool, address: str,
+                done: Callable[[Job, tuple], None]) -> None:
+    """Each job a Ray task with ``threads`` CPUs; ``address`` is ``auto``, ``local`` (start one on this
+    machine) or a cluster's ``ray://host:port`` / ``host:port``."""
+    try:
+        import ray
+    except ImportError:
+        raise ExperimentError('--ray needs Ray: pip install -e ".[ray]" (docs/scaling.md)') from None
+    if not ray.is_initialized():
+        ray.init(address=None if address == "local" else address, log_to_driver=False,
+                 runtime_env={"env_vars": {"OMP_NUM_THREADS": str(threads), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}})
+    remote = ray.remote(num_cpus=threads, max_retries=0)(_job_or_error)
+    refs = {remote.remote(exp, job, threads, resume): job for job in jobs}
+    while refs:
+        ready, _ = ray.wait(list(refs), num_returns=1)
+        job = refs.pop(ready[0])
+        try:
+            outcome = ray.get(ready[0])
+        except Exception as e:  # noqa: BLE001  (the task's worker died)
+            outcome = (None, f"{type(e).__name__}: the Ray task died ({e})")
+        done(job, outcome)
