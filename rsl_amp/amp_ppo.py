@@ -6,7 +6,8 @@
 ``extras["amp_phase"]`` (phase of s_t) and ``sample_expert_amp(n) -> (pairs, phases)``.
 
 Per step: r = w_G · r_env + w_I · r_I, r_I = −log(max(1 − D, 1e−4)) × scale with D = sigmoid(logit)
-(BCE), or max(0, 1 − ¼ (logit − 1)²) × scale (LSGAN). Per update, after PPO's epochs:
+(BCE), or max(0, 1 − ¼ (logit − 1)²) × scale (LSGAN); r_I of a rollout is computed in one batched
+pass before the returns. Per update, after PPO's epochs:
 ``disc_steps`` discriminator steps on ``batch_size`` policy rows (half this rollout, half the replay
 buffer) and ``batch_size`` expert rows: loss (BCE or LSGAN) + gradient penalty on expert inputs +
 logit regularisation + weight decay, with its own Adam; the inputs are normalised by a running
@@ -14,6 +15,8 @@ mean/std updated from both sets. Checkpoints add the discriminator, its optimise
 """
 
 from __future__ import annotations
+
+import contextlib
 
 import torch
 import torch.nn.functional as F
@@ -52,6 +55,7 @@ class AMPPPO(PPO):
         self._style_sum = torch.zeros((), device=self.device)
         self._task_sum = torch.zeros((), device=self.device)
         self._count = 0
+        self._last_log: dict | None = None
 
     @staticmethod
     def construct_algorithm(obs, env, cfg: dict, device: str) -> "AMPPPO":
@@ -74,19 +78,31 @@ class AMPPPO(PPO):
         return r * self.amp_cfg.reward_scale
 
     def process_env_step(self, obs, rewards, dones, extras) -> None:
-        pairs, phases = extras["amp_obs"].to(self.device), extras["amp_phase"].to(self.device)
-        style = self.style_reward(pairs, phases)
+        """Store the step with w_G · r_env; the style part is added for the whole rollout at once in
+        :meth:`compute_returns` (the discriminator and its normaliser do not change during a rollout,
+        so one batched pass gives the same r_I as one pass per step, in a fraction of the time)."""
         step = self.storage.step  # before super() advances it
-        self._rollout_pairs[step].copy_(pairs)
-        self._rollout_phase[step].copy_(phases)
-        cfg = self.amp_cfg
-        self._style_sum += style.mean()
+        self._rollout_pairs[step].copy_(extras["amp_obs"].to(self.device))
+        self._rollout_phase[step].copy_(extras["amp_phase"].to(self.device))
         self._task_sum += rewards.mean()
         self._count += 1
         log = extras.setdefault("log", {})
-        log["/amp/style_reward"] = style.mean()
         log["/amp/task_reward"] = rewards.mean()
-        super().process_env_step(obs, cfg.task_reward_weight * rewards + cfg.style_reward_weight * style, dones, extras)
+        self._last_log = log  # the logger keeps this dict: the rollout's style reward goes in it below
+        super().process_env_step(obs, self.amp_cfg.task_reward_weight * rewards, dones, extras)
+
+    def compute_returns(self, obs) -> None:
+        """Add w_I · r_I of every stored step (one discriminator pass over the rollout), then PPO's returns."""
+        steps = self.storage.step
+        pairs = self._rollout_pairs[:steps].reshape(-1, self._rollout_pairs.shape[-1])
+        with self._threads():  # one large pass: the update's threads pay off here too
+            style = self.style_reward(pairs, self._rollout_phase[:steps].reshape(-1)).reshape(steps, -1)
+        self.storage.rewards[:steps] += self.amp_cfg.style_reward_weight * style.unsqueeze(-1)
+        self._style_sum += style.mean() * steps
+        if self._last_log is not None:
+            self._last_log["/amp/style_reward"] = style.mean()
+            self._last_log = None
+        super().compute_returns(obs)
 
     # ------------------------------------------------------------------ update
 
@@ -97,17 +113,23 @@ class AMPPPO(PPO):
     def update(self) -> dict[str, float]:
         """PPO's update, then the discriminator's (:meth:`_update`), on ``update_threads`` threads; then
         every ``update_hooks`` hook with the loss dict."""
-        if self.update_threads is None:
+        with self._threads():
             losses = self._update()
-        else:
-            torch.set_num_threads(self.update_threads)
-            try:
-                losses = self._update()
-            finally:
-                torch.set_num_threads(1)
         for hook in self.update_hooks:
             hook(losses)
         return losses
+
+    @contextlib.contextmanager
+    def _threads(self):
+        """Torch on ``update_threads`` threads inside, back to 1 after (None: leave them)."""
+        if self.update_threads is None:
+            yield
+            return
+        torch.set_num_threads(self.update_threads)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(1)
 
     def _update(self) -> dict[str, float]:
         losses = super().update()  # PPO's epochs (this also clears the storage)
