@@ -1,8 +1,11 @@
-"""End-to-end AMP training throughput against env-only stepping, in one run (issue goal ≥ 6 k env-steps/s).
+"""End-to-end AMP training throughput against env-only stepping, in one run (issue 19: ≥ 15 k
+env-steps/s, learning ≤ 50 % of the loop).
 
 Cases, interleaved over repeats (median reported):
 * ``env_only``: the VecEnv stepped with the policy's act() (collection without learning).
-* ``amp_train``: full rsl-rl iterations with AMPPPO (collection + PPO update + discriminator update).
+* ``amp_train``: full rsl-rl iterations with AMPPPO (collection + PPO update + discriminator update);
+  the update is timed inside them: ``update_share`` is its part of the loop (learning), and 1 − ratio
+  to env-only is everything beyond stepping (learning, the style reward, storage, bookkeeping).
 
     python benchmarks/amp_throughput.py experiments/amp_pfnn_8.yaml [--task Pointing-K8-Cluster3-v0]
         [--iterations 6] [--repeats 3] [--out FILE.json]
@@ -51,21 +54,39 @@ def main(argv=None) -> int:
             with torch.inference_mode():
                 obs, _, _, _ = env.step(policy(obs))
 
+    update_seconds = []
+    update = runner.alg.update
+
+    def timed_update():
+        t = time.perf_counter()
+        losses = update()
+        update_seconds[-1] += time.perf_counter() - t
+        return losses
+
+    runner.alg.update = timed_update
+
     def amp_train():
+        update_seconds.append(0.0)
         learn_more(runner, args.iterations, continuing=True)
 
     rates = {"env_only": [], "amp_train": []}
+    update_share = []
     for rep in range(args.repeats):
         for name, fn in (("env_only", env_only), ("amp_train", amp_train)):
             t = time.perf_counter()
             fn()
-            rates[name].append(args.iterations * steps * exp["num_envs"] / (time.perf_counter() - t))
+            seconds = time.perf_counter() - t
+            rates[name].append(args.iterations * steps * exp["num_envs"] / seconds)
+            if name == "amp_train":
+                update_share.append(update_seconds[-1] / seconds)
         print(f"repeat {rep + 1}: " + ", ".join(f"{k} {v[-1]:,.0f}" for k, v in rates.items()), file=sys.stderr)
     result = {k: statistics.median(v) for k, v in rates.items()}
     result["ratio"] = result["amp_train"] / result["env_only"]
-    print(f"env-only {result['env_only']:,.0f} env-steps/s, AMP training {result['amp_train']:,.0f} env-steps/s "
-          f"(learning takes {100 * (1 - result['ratio']):.0f}% of the time); {exp['name']} on {args.task}, "
-          f"{exp['num_envs']} envs")
+    result["update_share"] = statistics.median(update_share)
+    print(f"env-only {result['env_only']:,.0f} env-steps/s, AMP training {result['amp_train']:,.0f} env-steps/s; "
+          f"learning (the PPO and discriminator update) takes {100 * result['update_share']:.0f}% of the time, and "
+          f"everything beyond stepping the env with the policy {100 * (1 - result['ratio']):.0f}% (the style reward, "
+          f"storage, bookkeeping too); {exp['name']} on {args.task}, {exp['num_envs']} envs")
     if args.out:
         from motions.clip import atomic_write_bytes
 
