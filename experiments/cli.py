@@ -347,9 +347,11 @@ def cmd_train(args: argparse.Namespace) -> int | None:
     from experiments.kinds import experiment_kind
 
     exp = load_experiment(args.experiment, args.set)
+    if not args.ray:  # on Ray the jobs' nodes need the GPU, not this one
+        _check_device(args.device)
     if args.seeds != 1 or args.workers != 1 or args.ray:
         return _train_fanout(exp, args)
-    for facts in experiment_kind(exp).train(exp, args.out, resume=args.resume, verbose=args.verbose):
+    for facts in experiment_kind(exp).train(exp, args.out, resume=args.resume, verbose=args.verbose, device=args.device):
         if "steps" in facts:  # MoGlow
             kept = facts["kept"]
             print(f"moglow: {facts['steps']} steps, {facts['seconds'] / 60:.1f} min; kept step {facts['best_step']}: "
@@ -359,6 +361,16 @@ def cmd_train(args: argparse.Namespace) -> int | None:
             print(f"{facts['task']}: {facts['iterations']} iterations, {facts['samples'] / 1e6:.2f} M samples, "
                   f"{facts['seconds'] / 60:.1f} min")
     print(f"run {Path(args.resume) if args.resume else Path(args.out) / exp['name']}")
+
+
+def _check_device(device: str) -> None:
+    """``--device cuda`` needs a CUDA build of torch and a GPU here (a Ray cluster's nodes: there)."""
+    if device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise CommandError("--device cuda: torch sees no CUDA device here (torch.cuda.is_available() is False; "
+                               f"torch {torch.__version__})")
 
 
 def _train_fanout(exp: dict, args: argparse.Namespace) -> int:
@@ -384,7 +396,8 @@ def _train_fanout(exp: dict, args: argparse.Namespace) -> int:
     print(f"{exp['name']}: {len(todo)} job(s) of {len(jobs)} ({args.seeds} seed(s) × {len(jobs) // args.seeds} "
           f"polic{'y' if len(jobs) == args.seeds else 'ies'}) on {where}, "
           f"{threads_per_worker(args.workers)} thread(s) each", flush=True)
-    results, failures = run_jobs(exp, todo, args.workers, ray_address=args.ray, resume=bool(args.resume))
+    results, failures = run_jobs(exp, todo, args.workers, ray_address=args.ray, resume=bool(args.resume),
+                                 device=args.device)
     for name, error in failures.items():
         print(f"failed: {name}: {error.strip()}", file=sys.stderr)
     for name, facts in results.items():
@@ -425,6 +438,8 @@ def _add_run_commands(sub) -> None:
                    help="train each policy with N seeds (seed, seed+1, ...) into <out>/<name>/seed<k>/ (default 1)")
     p.add_argument("--workers", type=int, default=1,
                    help="jobs (policy × seed) at a time in local processes, cores/W threads each (default 1)")
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu",
+                   help="where the learner (PPO and the discriminator) runs; the env stays on the CPU (default cpu)")
     p.add_argument("--ray", metavar="ADDRESS",
                    help="run the jobs on Ray: auto (a running cluster), local, or ray://HOST:PORT (docs/scaling.md)")
     p.set_defaults(func=cmd_train)

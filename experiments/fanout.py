@@ -85,20 +85,22 @@ def _set_threads(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-def run_job(exp: dict, job: Job, threads: int, resume: bool) -> dict:
+def run_job(exp: dict, job: Job, threads: int, resume: bool, device: str = "cpu") -> dict:
     """Train one job (in a worker); returns its train.json facts."""
     from experiments.train import iterations_done, train_task
 
     _set_threads(threads)
     exp = job_experiment(exp, job, threads)
-    return train_task(exp, job.task, job.run, resume=resume and iterations_done(job.run) > 0, bar=False)
+    return train_task(exp, job.task, job.run, resume=resume and iterations_done(job.run) > 0, bar=False,
+                      device=device)
 
 
-def _job_or_error(exp: dict, job: Job, threads: int, resume: bool) -> tuple[dict | None, str | None]:
+def _job_or_error(exp: dict, job: Job, threads: int, resume: bool,
+                  device: str = "cpu") -> tuple[dict | None, str | None]:
     """:func:`run_job`, with its failure as (None, one line + traceback) instead of raising (so that a
     pool or Ray returns it as a value and the other jobs go on)."""
     try:
-        return run_job(exp, job, threads, resume), None
+        return run_job(exp, job, threads, resume, device), None
     except Exception as e:  # noqa: BLE001  (every failure is the job's, reported by name)
         return None, f"{type(e).__name__}: {e}\n{traceback.format_exc()}"
 
@@ -113,8 +115,10 @@ def pending(jobs: list[Job], exp: dict) -> list[Job]:
 
 
 def run_jobs(exp: dict, jobs: list[Job], workers: int, ray_address: str | None = None, resume: bool = False,
-             report: Callable[[str], None] | None = None) -> tuple[dict[str, dict], dict[str, str]]:
-    """Run the jobs, ``workers`` at a time; ({job name: facts}, {job name: error}) once all are done."""
+             report: Callable[[str], None] | None = None,
+             device: str = "cpu") -> tuple[dict[str, dict], dict[str, str]]:
+    """Run the jobs, ``workers`` at a time; ({job name: facts}, {job name: error}) once all are done
+    (``device``: every job's learner, ``"cpu"`` or ``"cuda"``)."""
     if workers < 1:
         raise ExperimentError(f"--workers must be at least 1, got {workers}")
     report = report or (lambda line: print(line, file=sys.stderr, flush=True))
@@ -133,16 +137,16 @@ def run_jobs(exp: dict, jobs: list[Job], workers: int, ray_address: str | None =
                   else "FAILED, " + error.splitlines()[0]) + ")")
 
     if ray_address is not None:
-        _run_on_ray(exp, jobs, threads, resume, ray_address, done)
+        _run_on_ray(exp, jobs, threads, resume, ray_address, done, device)
     elif workers == 1:
         for job in jobs:
-            done(job, _job_or_error(exp, job, threads, resume))
+            done(job, _job_or_error(exp, job, threads, resume, device))
     else:
         import concurrent.futures
         import multiprocessing
 
         with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(_job_or_error, exp, job, threads, resume): job for job in jobs}
+            futures = {pool.submit(_job_or_error, exp, job, threads, resume, device): job for job in jobs}
             for future in concurrent.futures.as_completed(futures):
                 try:
                     outcome = future.result()
@@ -153,7 +157,7 @@ def run_jobs(exp: dict, jobs: list[Job], workers: int, ray_address: str | None =
 
 
 def _run_on_ray(exp: dict, jobs: list[Job], threads: int, resume: bool, address: str,
-                done: Callable[[Job, tuple], None]) -> None:
+                done: Callable[[Job, tuple], None], device: str = "cpu") -> None:
     """Each job a Ray task with ``threads`` CPUs; ``address`` is ``auto``, ``local`` (start one on this
     machine) or a cluster's ``ray://host:port`` / ``host:port``."""
     try:
@@ -163,8 +167,9 @@ def _run_on_ray(exp: dict, jobs: list[Job], threads: int, resume: bool, address:
     if not ray.is_initialized():
         ray.init(address=None if address == "local" else address, log_to_driver=False,
                  runtime_env={"env_vars": {"OMP_NUM_THREADS": str(threads), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}})
-    remote = ray.remote(num_cpus=threads, max_retries=0)(_job_or_error)
-    refs = {remote.remote(exp, job, threads, resume): job for job in jobs}
+    gpus = {"num_gpus": 1} if device == "cuda" else {}
+    remote = ray.remote(num_cpus=threads, max_retries=0, **gpus)(_job_or_error)
+    refs = {remote.remote(exp, job, threads, resume, device): job for job in jobs}
     while refs:
         ready, _ = ray.wait(list(refs), num_returns=1)
         job = refs.pop(ready[0])

@@ -37,10 +37,10 @@ class ExperimentKind:
         raise NotImplementedError
 
     def train(self, exp: dict, out: str | os.PathLike, resume: str | os.PathLike | None = None,
-              verbose: bool = False, workers: int = 1) -> list[dict]:
+              verbose: bool = False, workers: int = 1, device: str = "cpu") -> list[dict]:
         """Train (or continue) the run ``out/<name>``; the train.json facts of what was trained
         (``verbose``: the learner's own per-iteration output too; ``workers``: its parts at a time,
-        where it has several)."""
+        where it has several; ``device``: the learner's, ``"cpu"`` or ``"cuda"``, where it has one)."""
         raise NotImplementedError
 
     def finished(self, folder: str | os.PathLike, exp: dict) -> bool:
@@ -78,21 +78,21 @@ class AMPExperiment(ExperimentKind):
 
         return load_amp_experiment(raw, where)
 
-    def train(self, exp, out, resume=None, verbose=False, workers=1):
+    def train(self, exp, out, resume=None, verbose=False, workers=1, device="cpu"):
         if workers > 1:  # the policies side by side (experiments/fanout.py)
             from experiments.fanout import pending, plan_jobs, run_jobs
 
             out = Path(resume).parent if resume is not None else Path(out)
             jobs = plan_jobs(exp, out, seeds=1)
             results, failures = run_jobs(exp, pending(jobs, exp) if resume is not None else jobs, workers,
-                                         resume=resume is not None)
+                                         resume=resume is not None, device=device)
             if failures:
                 raise ExperimentError(f"{exp['name']}: {len(failures)} polic(ies) failed: " +
                                       "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
             return [results.get(j.name) or _train_json(j.run) for j in jobs]
         from experiments.train import train_experiment
 
-        return train_experiment(exp, out, resume=resume, verbose=verbose)
+        return train_experiment(exp, out, resume=resume, verbose=verbose, device=device)
 
     def finished(self, folder, exp):
         from experiments.amp_config import task_ids
@@ -113,7 +113,9 @@ class MoGlowExperiment(ExperimentKind):
 
         return load_moglow_experiment({**raw, "model": self.model}, where)
 
-    def train(self, exp, out, resume=None, verbose=False, workers=1):  # one model: workers do not apply
+    def train(self, exp, out, resume=None, verbose=False, workers=1, device="cpu"):  # one model
+        if device != "cpu":
+            raise ExperimentError(f"{exp['name']}: MoGlow trains on the CPU here; --device {device} is for AMP")
         from experiments.moglow_train import train_moglow
 
         return [train_moglow(exp, out, resume=resume)]

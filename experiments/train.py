@@ -205,13 +205,13 @@ class _Progress:
                 "seconds": self.seconds()}
 
 
-def _resume(runner, run: Path) -> _Progress:
+def _resume(runner, run: Path, device: str = "cpu") -> _Progress:
     """Load the newest checkpoint of ``run`` into ``runner``; restore the training state it carries and
     a ``policy.pt`` consistent with it (the kill may have come after a new best that the checkpoint
     does not know of); remove temp files a kill left."""
     for stale in run.glob("model_*.pt.tmp-*"):
         stale.unlink(missing_ok=True)
-    infos = runner.load(str(latest_checkpoint(run))) or {}
+    infos = runner.load(str(latest_checkpoint(run)), map_location=device) or {}
     progress = _Progress(infos.get("training"))
     if progress.kept_actor is not None:
         policy = run / POLICY_FILE
@@ -227,6 +227,7 @@ def _write_actor(path: Path, actor_state: dict, iteration: int) -> None:
     from motions.clip import atomic_write_bytes
 
     buf = io.BytesIO()
+    actor_state = {k: v.detach().cpu() for k, v in actor_state.items()}  # loadable where there is no GPU
     torch.save({"actor_state_dict": actor_state, "iter": int(iteration), "infos": None}, buf)
     atomic_write_bytes(Path(path), buf.getvalue())
 
@@ -256,14 +257,16 @@ def _quiet(verbose: bool):
 
 
 def train_task(exp: dict, task_id: str, run: Path, resume: bool = False, verbose: bool = False,
-               bar: bool = True) -> dict:
+               bar: bool = True, device: str = "cpu") -> dict:
     """Train (or continue) one policy up to ``exp["iterations"]`` in all; return its train.json facts
-    (``bar``: the per-iteration progress bar on stderr; fan-out workers go without)."""
+    (``bar``: the per-iteration progress bar on stderr; fan-out workers go without; ``device``: where
+    the learner runs, ``"cpu"`` or ``"cuda"``; the env, validation and saved policies stay on the CPU)."""
     with _quiet(verbose):
-        return _train_task(exp, task_id, run, resume, bar)
+        return _train_task(exp, task_id, run, resume, bar, device)
 
 
-def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool = True) -> dict:
+def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool = True,
+                device: str = "cpu") -> dict:
     from tqdm import tqdm
 
     from pointing_task import make_vec_env
@@ -274,8 +277,8 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yaml").write_text(yaml.safe_dump({"experiment": exp, "task": task_id, "train_cfg": cfg,
                                                      "env_cfg": env.cfg.__dict__}, sort_keys=False))
-    runner = _training_runner_class()(env, copy.deepcopy(cfg), log_dir=str(run), device="cpu")
-    progress = _resume(runner, run) if resume else _Progress()
+    runner = _training_runner_class()(env, copy.deepcopy(cfg), log_dir=str(run), device=device)
+    progress = _resume(runner, run, device) if resume else _Progress()
     runner.progress = progress.state
     first = runner.current_learning_iteration + 1 if resume else 0
     total = exp["iterations"] - first
@@ -313,7 +316,7 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
             runner.logger.writer.flush()  # the curves on disk keep up with the validations
         if not progress.kept or scores["score"] > progress.kept["score"]:
             progress.kept = scores
-            progress.kept_actor = {k: v.detach().clone() for k, v in runner.alg.get_policy().state_dict().items()}
+            progress.kept_actor = {k: v.detach().cpu().clone() for k, v in runner.alg.get_policy().state_dict().items()}
             save_policy(runner, run / POLICY_FILE, iteration)
         bar.set_postfix(r_pt=f"{scores['mean_r_pt']:.3f}", back=f"{scores['retracted_fraction']:.2f}",
                         kept=progress.kept["iteration"])
@@ -335,17 +338,18 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
     return facts
 
 
-def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = None, verbose: bool = False) -> list[dict]:
+def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = None, verbose: bool = False,
+                     device: str = "cpu") -> list[dict]:
     """Train every policy of the experiment under ``out/<name>/``. ``resume`` (the experiment folder, or
     one task's) continues each unfinished policy from its newest checkpoint up to ``iterations`` in all:
     a policy that has them is kept as it is, one with no checkpoint yet starts."""
     root = Path(out) / exp["name"]
     tasks = task_ids(exp)
     if resume is None:
-        return [train_task(exp, t, root / t, verbose=verbose) for t in tasks]
+        return [train_task(exp, t, root / t, verbose=verbose, device=device) for t in tasks]
     resume = Path(resume)
     if resume.name in tasks:
-        return [train_task(exp, resume.name, resume, resume=True, verbose=verbose)]
+        return [train_task(exp, resume.name, resume, resume=True, verbose=verbose, device=device)]
     if not resume.is_dir():
         raise ExperimentError(f"{resume}: no such run folder to resume")
     todo = [t for t in tasks if iterations_done(resume / t) < exp["iterations"]
@@ -356,7 +360,8 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
     facts = []
     for t in tasks:
         if t in todo:
-            facts.append(train_task(exp, t, resume / t, resume=iterations_done(resume / t) > 0, verbose=verbose))
+            facts.append(train_task(exp, t, resume / t, resume=iterations_done(resume / t) > 0, verbose=verbose,
+                                    device=device))
         else:
             facts.append(json.loads((resume / t / "train.json").read_text()))
     return facts

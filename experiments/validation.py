@@ -100,7 +100,12 @@ class PolicyValidator(GestureValidator):
     def __call__(self, runner) -> dict:
         from pointing_task.evaluation.policy import rollout_motions
 
-        return self.score(rollout_motions(runner.get_inference_policy(), self.env, self.targets))
+        policy = runner.alg.get_policy()
+        runner.alg.eval_mode()
+        device = next(policy.parameters()).device
+        if device.type != "cpu":  # the learner on a GPU, the env on the CPU: move the batch, not the model
+            return self.score(rollout_motions(lambda obs: policy(obs.to(device)).cpu(), self.env, self.targets))
+        return self.score(rollout_motions(policy, self.env, self.targets))
 
 
 class SystemValidator(GestureValidator):

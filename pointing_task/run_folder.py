@@ -77,6 +77,12 @@ class RunFolder:
         folder = self.path / task
         return all((folder / f).is_file() for f in (CONFIG_FILE, FACTS_FILE, POLICY_FILE))
 
+    def seed_folders(self) -> list[Path]:
+        """The ``seed<k>`` folders of a multi-seed run (``pointing train --seeds N``), by k; empty for a
+        one-seed run."""
+        seeds = [p for p in self.path.glob("seed*") if p.is_dir() and p.name[4:].isdigit()]
+        return sorted(seeds, key=lambda p: int(p.name[4:]))
+
     def is_finished(self, tasks: list[str] | None = None) -> bool:
         """Whether every policy of ``tasks`` (default: the experiment's) is finished, or the MoGlow
         model is."""

@@ -103,3 +103,19 @@ def test_main_s_training_path_fans_the_policies_out(tmp_path):
     assert [f["task"] for f in facts] == ["Pointing-All-v0"] and facts[0]["iterations"] == 2
     assert (tmp_path / "smoke" / "Pointing-All-v0" / "policy.pt").is_file()
     assert experiment_kind(exp).finished(tmp_path / "smoke", exp)
+
+
+def test_device_cuda_without_a_gpu_is_one_line(tmp_path):
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a GPU: the cuda path is checked by `pointing train --device cuda` itself")
+    r = _train("--device", "cuda", cwd=tmp_path, timeout=120)
+    assert r.returncode == 2 and "torch sees no CUDA device" in r.stderr and r.stderr.count("\n") == 1
+    assert not (tmp_path / "runs").exists()
+
+
+def test_device_cpu_is_the_learner_on_the_cpu(tmp_path):
+    """--device cpu (the default, said explicitly) trains and keeps a policy whose tensors are on the CPU."""
+    r = _train("--device", "cpu", "--set", "iterations=2", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    policy = torch.load(tmp_path / "runs" / "smoke" / "Pointing-All-v0" / "policy.pt", weights_only=False)
+    assert all(v.device.type == "cpu" for v in policy["actor_state_dict"].values())

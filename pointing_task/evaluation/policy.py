@@ -101,7 +101,7 @@ def load_actor(run: str | Path, env):
     config = yaml.safe_load((Path(run) / "config.yaml").read_text())
     with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the resolved obs sets and models
         runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
-    runner.load(str(policy_checkpoint(run)), load_cfg={"actor": True, "discriminator": False})
+    runner.load(str(policy_checkpoint(run)), load_cfg={"actor": True, "discriminator": False}, map_location="cpu")
     return runner.get_inference_policy()
 
 

@@ -683,8 +683,32 @@ def _verdict_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[s
     plt.close(fig)
 
 
-REPORT_PAGES = (_verdict_page, _summary_page, _training_and_motion_page, _accuracy_box_page, _targets_page,
-                _density_maps_page, _correlation_and_referential_page, _speed_profile_page)
+def _seeds_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str]) -> None:
+    """Systems trained with several seeds: each headline measure's mean ± sd over the seeds and the
+    per-seed values (``metrics["seeds"]``; pointing_task.evaluation.seeds). No page without seeds."""
+    seeds = metrics.get("seeds") or {}
+    if not seeds:
+        return
+    names = [n for n in systems if n in seeds]
+    measures = list(dict.fromkeys(m for n in names for m in seeds[n]["measures"]))
+    rows = []
+    for m in measures:
+        cells = [m]
+        for n in names:
+            v = seeds[n]["measures"].get(m)
+            cells.append("–" if v is None else f"{v['mean']:.3f} ± {v['sd']:.3f} (" +
+                         ", ".join(f"{x:.3f}" for x in v["values"]) + ")")
+        rows.append(cells)
+    header = ["measure"] + [f"{n} ({len(seeds[n]['seeds'])} seeds)" for n in names]
+    _table_page(pdf, "Seeds: mean ± sd over training seeds (each seed in brackets)", header, rows,
+                note="Each system trained with several seeds (pointing train --seeds N) is evaluated seed by seed; "
+                     "everywhere else in this report its numbers are the means over its seeds, and its 95 % "
+                     "intervals are Student-t intervals over the seeds (the seed is the unit), not over grid points.",
+                drop_constant=False)
+
+
+REPORT_PAGES = (_verdict_page, _summary_page, _seeds_page, _training_and_motion_page, _accuracy_box_page,
+                _targets_page, _density_maps_page, _correlation_and_referential_page, _speed_profile_page)
 """The evaluation's pages, in order (each ``page(pdf, folder, metrics, grids, systems)``)."""
 
 

@@ -12,6 +12,10 @@ Output folder (built in a temp folder, renamed into place when complete):
 * ``profiles.csv`` — time-normalised mean wrist-speed profiles (systems and GT);
 * ``dataset_profiles.csv`` — the training clips' mean accuracy and wrist-speed profiles by hand;
 * ``train_targets.csv``, ``test_targets.csv`` — for the report's 3-D plot.
+
+A system trained with several seeds (``runs/<name>/seed<k>/``) is evaluated seed by seed
+(``<name>@seed<k>``, under ``seed_runs``) and reported as their aggregate: means over seeds with
+Student-t intervals over seeds (``pointing_task.evaluation.seeds``; ``seeds`` in metrics.json).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from pointing_task.evaluation.density import density_correlation, kde_density
 from pointing_task.evaluation.naturalness import (QUALITY_MEASURES, frechet_ci95, gesture_quality, motion_quality,
                                                   naturalness)
 from pointing_task.evaluation.referential import CONDITIONS, RAYS, play, sample_trials
+from pointing_task.evaluation.seeds import aggregate, expand_seeds, mean_table
 from pointing_task.evaluation.statistics import ci95, paired_comparisons, percentile
 from pointing_task.evaluation.systems import Motion, load_system
 from pointing_task.evaluation.verdicts import verdicts
@@ -167,6 +172,33 @@ def comparisons(paired: dict[str, dict]) -> dict:
     return {m: paired_comparisons({name: values[m] for name, values in paired.items()}) for m in COMPARED}
 
 
+def _run_of(name: str, options: dict):
+    """The run folder a trained system's name loads (None for the registered, untrained systems)."""
+    from pointing_task.evaluation.systems import _SYSTEMS, default_policy_run
+
+    if name in _SYSTEMS:
+        return None
+    return options.get("run") or default_policy_run(name)
+
+
+def _aggregate_seeds(seeds_of: dict[str, list[str]], summaries: dict, profiles: dict, paired: dict,
+                     tmp: Path) -> tuple[dict, dict]:
+    """Turn each multi-seed system's seeds into its aggregate (pointing_task.evaluation.seeds), in place;
+    returns ({seed system: summary}, {system: seeds table})."""
+    seed_runs, table = {}, {}
+    for base, names in seeds_of.items():
+        summaries[base], table[base] = aggregate(base, summaries, names)
+        for n in names:
+            seed_runs[n] = summaries.pop(n)
+        paired[base] = {m: np.mean([paired[n][m] for n in names], axis=0) for m in paired[names[0]]}
+        for n in names:
+            del paired[n]
+        profiles[base] = np.mean([profiles[n] for n in names], axis=0)
+        for kind in ("grid", "referential"):
+            mean_table([tmp / f"{kind}_{n}.csv" for n in names], tmp / f"{kind}_{base}.csv")
+    return seed_runs, table
+
+
 def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.PathLike = DEFAULT_DATASET,
              grid_per_axis: int = GRID_PER_AXIS, referential_targets: int = REFERENTIAL_TARGETS,
              observers: int = OBSERVERS, seed: int = 0,
@@ -174,7 +206,8 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
     """Evaluate systems and write the output folder; return the metrics dict."""
     out = Path(out)
     check_out_folder(out)
-    built = [load_system(name, **(system_options or {}).get(name, {})) for name in systems]  # fail early
+    expanded, seeds_of = expand_seeds(list(systems), system_options or {}, _run_of)  # seed<k> runs: one per seed
+    built = [load_system(name, **opts) for name, opts in expanded]  # fail early
     ds = load_dataset(dataset)
     train = ds.targets("train")
     test_clips = ds.split("test")
@@ -196,6 +229,8 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
             summaries[system.name], profiles[system.name], profiles["gt"], paired[system.name] = _evaluate_system(
                 system, tmp, grid, density, ref_targets, distractors, test_targets, gt_motions, seed, observers,
                 progress)
+        seed_runs, seeds_table = _aggregate_seeds(seeds_of, summaries, profiles, paired, tmp)
+        summaries = {name: summaries[name] for name in systems}  # the order asked for; seeds: their aggregate
         pd.DataFrame(profiles).to_csv(tmp / "profiles.csv", index=False)
         _dataset_profiles(ds).to_csv(tmp / "dataset_profiles.csv", index=False)
         metrics = {
@@ -215,6 +250,8 @@ def evaluate(systems: Sequence[str], out: str | os.PathLike, dataset: str | os.P
             "paper": {"grid_mean_accuracy": paper.GRID_MEAN_ACCURACY, "spearman_kde": paper.SPEARMAN_KDE,
                       "referential_vr": paper.REFERENTIAL_VR, "kde_bandwidth_m": paper.SCOTT_BANDWIDTH},
         }
+        if seeds_of:
+            metrics["seeds"], metrics["seed_runs"] = seeds_table, seed_runs
         metrics["verdicts"] = verdicts(metrics)  # without a study: naturalness by the objective proxy
         (tmp / METRICS).write_text(json.dumps(metrics, indent=1) + "\n")
         replace_folder(tmp, out)

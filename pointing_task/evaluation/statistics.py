@@ -7,6 +7,8 @@
   measure (``p_holm``), with the matched-pairs rank-biserial correlation as the effect size (+1: the
   first system is higher on every item that differs) and the median of the differences.
 * :func:`holm`, :func:`signed_rank` — also used by the perceptual study's analysis.
+* :func:`seed_interval` — the Student-t 95 % interval of a mean over training seeds (the seed as the
+  unit: a multi-seed run's headline numbers).
 """
 
 from __future__ import annotations
@@ -107,3 +109,16 @@ def spearman_ci95(r: float, n: int) -> list[float]:
     r = float(np.clip(r, -0.999999, 0.999999))
     z, se = np.arctanh(r), np.sqrt((1 + r * r / 2) / (n - 3))
     return [float(np.tanh(z - 1.959964 * se)), float(np.tanh(z + 1.959964 * se))]
+
+
+def seed_interval(values) -> list[float]:
+    """[low, high] Student-t 95 % interval of the mean of per-seed values (n ≥ 2; one value: [v, v])."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[~np.isnan(v)]
+    if len(v) == 0:
+        return [float("nan"), float("nan")]
+    m = float(v.mean())
+    if len(v) == 1:
+        return [m, m]
+    half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
+    return [m - half, m + half]
