@@ -325,12 +325,14 @@ def cmd_main(args: argparse.Namespace) -> None:
     from pointing_task.evaluation.report import build_report
     from pointing_task.evaluation.run import evaluate, print_progress
 
-    if args.workers < 1:
-        raise CommandError(f"--workers must be at least 1, got {args.workers}")
+    if args.workers < 1 or args.seeds < 1:
+        raise CommandError(f"--workers and --seeds must be at least 1, got {args.workers} and {args.seeds}")
     runs = {}
     for given in args.experiments:  # a name in experiments/ (discovered) or a path to a YAML
         exp = load_experiment(experiment_path(given))
-        folder, trained = train_or_load(exp, args.out, train=args.train, workers=args.workers)
+        if args.seeds > 1 and exp["model"] != "amp":
+            print(f"{exp['name']}: one seed (--seeds applies to AMP experiments)", file=sys.stderr, flush=True)
+        folder, trained = train_or_load(exp, args.out, train=args.train, workers=args.workers, seeds=args.seeds)
         print(f"{exp['name']}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
         runs[exp["name"]] = folder
     systems = ["gt_nn", "ik", *runs]
@@ -453,6 +455,8 @@ def _add_run_commands(sub) -> None:
     p.add_argument("--train", action="store_true", help="train even where runs/ or shipped policies exist")
     p.add_argument("--workers", type=int, default=1,
                    help="policies trained side by side in local processes, cores/W threads each (default 1)")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="AMP experiments: N seeds each (runs/<name>/seed<k>/), evaluated and reported over seeds")
     p.add_argument("--out", default="runs", help="runs folder: <name>/ policies, eval/, report.pdf")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed")
     p.add_argument("--study", help="a perceptual-study database (SQLite) or analysis folder: the report judges "

@@ -177,14 +177,32 @@ def experiment_path(name_or_path: str) -> Path:
     return known[name_or_path]
 
 
+def _train_or_load_seeds(exp: dict, out: str | os.PathLike, train: bool, workers: int, seeds: int) -> tuple[Path, bool]:
+    """:func:`train_or_load` of an AMP experiment with several seeds: the jobs of ``out/<name>/seed<k>/``
+    that are not finished (all of them with ``train``) run, checkpointed ones resumed."""
+    from experiments.fanout import pending, plan_jobs, run_jobs
+
+    jobs = plan_jobs(exp, out, seeds)
+    todo = jobs if train else pending(jobs, exp)
+    if todo:
+        _, failures = run_jobs(exp, todo, workers, resume=not train)
+        if failures:
+            raise ExperimentError(f"{exp['name']}: {len(failures)} of {len(todo)} jobs failed: " +
+                                  "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
+    return Path(out) / exp["name"], bool(todo)
+
+
 def train_or_load(exp: dict, out: str | os.PathLike, shipped: str | os.PathLike | None = None,
-                  train: bool = False, workers: int = 1) -> tuple[Path, bool]:
+                  train: bool = False, workers: int = 1, seeds: int = 1) -> tuple[Path, bool]:
     """The run folder of the experiment and whether it was trained now: ``out/<name>`` if finished
     there, else the shipped folder (default ``experiments/policies/<name>``) if finished, else train
     into ``out/<name>`` (always when ``train``). An interrupted run of the same experiment in
     ``out/<name>`` is resumed from its checkpoints, not started again. ``workers``: policies trained
-    side by side (experiments/fanout.py)."""
+    side by side (experiments/fanout.py); ``seeds`` > 1: an AMP experiment's seeds in
+    ``out/<name>/seed<k>/``, trained where missing (the shipped policies are one seed)."""
     kind = experiment_kind(exp)
+    if seeds > 1 and kind.model == "amp":
+        return _train_or_load_seeds(exp, out, train, workers, seeds)
     local = Path(out) / exp["name"]
     shipped = Path(shipped) if shipped is not None else SHIPPED_POLICIES / exp["name"]
     if kind.interrupted(local, exp):

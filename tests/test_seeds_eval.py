@@ -62,3 +62,21 @@ def test_a_two_seed_run_is_evaluated_and_reported_over_its_seeds(tmp_path):
     cli("report", "ev", "--out", "report.pdf")
     text = subprocess.run(["pdftotext", str(tmp_path / "report.pdf"), "-"], capture_output=True, text=True).stdout
     assert "Seeds: mean ± sd over training seeds" in text and "smoke (2 seeds)" in text
+
+
+def test_main_trains_seeds_and_reports_over_them(tmp_path):
+    """``pointing main --seeds 2 --workers 2`` on a copied smoke experiment: both seeds trained side by
+    side, evaluated as one system over its seeds, and a second call loads them instead of training."""
+    import shutil
+
+    shutil.copy(ROOT / "experiments" / "smoke.yaml", tmp_path / "tiny.yaml")
+    args = [sys.executable, "-m", "experiments.cli", "main", "--experiments", str(tmp_path / "tiny.yaml"), "--seeds", "2",
+            "--workers", "2", "--out", "runs", "--grid-per-axis", "3", "--referential-targets", "4", "--observers", "2"]
+    r = subprocess.run(args, capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "smoke: trained into runs/smoke" in r.stdout and "jobs 2/2 done" in r.stderr
+    m = json.loads((tmp_path / "runs" / "eval" / "metrics.json").read_text())
+    assert m["seeds"]["smoke"]["seeds"] == ["smoke@seed0", "smoke@seed1"] and "smoke" in m["systems"]
+    assert (tmp_path / "runs" / "report.pdf").is_file()
+    r = subprocess.run(args, capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert r.returncode == 0 and "smoke: loaded runs/smoke" in r.stdout, r.stderr
