@@ -1,6 +1,6 @@
 # The shipped AMP recipe (docs/learner.md, sessions 6 and 7): every AMP experiment extends this file
 # (`extends: recipes/amp.yaml`) and states only what makes it its variant. Not an experiment itself.
-iterations: 900             # per policy: ~3.7 M samples, ~4 min on 2 cores (docs/learner.md)
+iterations: 900             # per policy: ~3.7 M samples, ~6 min on 2 cores (docs/learner.md)
 validate_every: 50          # keep the iteration whose gestures point, retract and move smoothly best (experiments/validation.py)
 env:
   goal_gate: latch         # ours: r_G ramped in over the clip's raise, paid in the hold, then latched at the hold's best (docs/learner.md)
@@ -19,9 +19,6 @@ actor:
 algorithm:
   schedule: fixed            # session 7: with σ fixed at 0.1 the adaptive schedule sat at its 1e-5 floor (KL ∝ Δμ²/σ²)
   learning_rate: 5.0e-5      # IsaacGymEnvs' HumanoidAMP value; the policy then follows the target's azimuth (docs/learner.md)
-  num_learning_epochs: 2     # session 9: half the PPO epochs and one discriminator step per update: 17 k env-steps/s
-                             # instead of 12 k on 2 cores, a better validation score at 8 min (benchmarks/results/tta_s9_*)
   amp_cfg:
-    disc_steps: 1
     task_reward_weight: 0.7   # ours; the paper's 0.5 / 0.5 trades accuracy for style on our data (docs/learner.md)
     style_reward_weight: 0.3
