@@ -14,12 +14,9 @@ Cases, interleaved over repeats (median reported):
 from __future__ import annotations
 
 import argparse
-import copy
-import json
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import torch
 
@@ -34,18 +31,11 @@ def main(argv=None) -> int:
     parser.add_argument("--out")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    from rsl_rl.runners import OnPolicyRunner
+    from common import amp_runner, write_json
+    from experiments.train import learn_more
 
-    from experiments.config import load_experiment, train_cfg
-    from experiments.train import learn_more, use_update_threads
-    from pointing_task import make_vec_env
-
-    exp = load_experiment(args.experiment, args.set)
-    env = make_vec_env(args.task, exp["num_envs"], seed=0, **exp["env"])
-    runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
-    use_update_threads(runner, exp["update_threads"])
+    exp, env, runner = amp_runner(args.experiment, args.task, args.set)
     steps = exp["runner"]["num_steps_per_env"]
-    runner.learn(1)  # warm-up (numba compile, allocations)
     policy = runner.get_inference_policy()
 
     def env_only():
@@ -88,9 +78,7 @@ def main(argv=None) -> int:
           f"everything beyond stepping the env with the policy {100 * (1 - result['ratio']):.0f}% (the style reward, "
           f"storage, bookkeeping too); {exp['name']} on {args.task}, {exp['num_envs']} envs")
     if args.out:
-        from motions.clip import atomic_write_bytes
-
-        atomic_write_bytes(Path(args.out), (json.dumps({"args": vars(args), **result}, indent=1) + "\n").encode())
+        write_json(args.out, {"args": vars(args), **result})
     return 0
 
 

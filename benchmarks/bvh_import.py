@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from common import write_json
+
 
 def build_take(seconds: float, fps: float):
     """(qpos (T, 37), keypoints (T, K, 3)) of the shipped originals, end to end, resampled to fps."""
@@ -88,7 +90,7 @@ def main(argv=None) -> int:
     }
     print(json.dumps(result, indent=1))
     if args.out:
-        Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
+        write_json(args.out, result)
     return 0
 
 

@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+from common import write_json
+
 COMMANDS = {"python -c pass": [sys.executable, "-c", "pass"],
             "pointing --help": [sys.executable, "-m", "experiments.cli", "--help"],
             "pointing point a b c": [sys.executable, "-m", "experiments.cli", "point", "a", "b", "c"]}
@@ -41,7 +43,7 @@ def main(argv=None) -> int:
     result["runs"] = args.runs
     print(json.dumps(result, indent=1))
     if args.out:
-        Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
+        write_json(args.out, result)
     return 0
 
 

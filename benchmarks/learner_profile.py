@@ -10,11 +10,8 @@ from __future__ import annotations
 
 import argparse
 import collections
-import copy
-import json
 import sys
 import time
-from pathlib import Path
 
 import torch
 
@@ -29,17 +26,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     from rsl_rl.algorithms import PPO
-    from rsl_rl.runners import OnPolicyRunner
 
-    from experiments.config import load_experiment, train_cfg
-    from experiments.train import learn_more, use_update_threads
-    from pointing_task import make_vec_env
+    from common import amp_runner, write_json
+    from experiments.train import learn_more
 
-    exp = load_experiment(args.experiment, args.set)
-    env = make_vec_env(args.task, exp["num_envs"], seed=0, **exp["env"])
-    runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
-    use_update_threads(runner, exp["update_threads"])
-    runner.learn(1)  # warm-up (numba compile, allocations)
+    exp, env, runner = amp_runner(args.experiment, args.task, args.set)
     seconds: dict[str, float] = collections.defaultdict(float)
 
     def timed(obj, name: str, key: str) -> None:
@@ -82,8 +73,7 @@ def main(argv=None) -> int:
     print(f"{rate:,.0f} env-steps/s; the update is {100 * per_it['update (PPO + discriminator)'] / per_it['iteration']:.0f}% "
           f"of the iteration ({exp['name']} on {args.task}, {exp['num_envs']} envs)")
     if args.out:
-        Path(args.out).write_text(json.dumps({"args": vars(args), "ms_per_iteration": per_it, "env_steps_per_s": rate},
-                                             indent=1) + "\n")
+        write_json(args.out, {"args": vars(args), "ms_per_iteration": per_it, "env_steps_per_s": rate})
     return 0
 
 

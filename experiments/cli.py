@@ -113,7 +113,7 @@ def _import_bvh_folder(args: argparse.Namespace) -> int:
     print(f"{args.file}: {len(rows)} takes listed in {args.targets}")
     result = import_bvh_folder(args.file, args.targets, args.out, test_fraction=args.test, seed=args.seed,
                                map_path=args.map, up=args.up, scale=args.scale,
-                               progress=_progress("importing takes"), extra_files=cluster_files)
+                               progress=_progress("importing takes"), extra_files=cluster_files, rows=rows)
     for take, why in result.failed.items():
         print(f"failed: {take}: {why}", file=sys.stderr)
     if result.out is None:

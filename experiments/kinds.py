@@ -80,15 +80,8 @@ class AMPExperiment(ExperimentKind):
 
     def train(self, exp, out, resume=None, verbose=False, workers=1, device="cpu"):
         if workers > 1:  # the policies side by side (experiments/fanout.py)
-            from experiments.fanout import pending, plan_jobs, run_jobs
-
             out = Path(resume).parent if resume is not None else Path(out)
-            jobs = plan_jobs(exp, out, seeds=1)
-            results, failures = run_jobs(exp, pending(jobs, exp) if resume is not None else jobs, workers,
-                                         resume=resume is not None, device=device)
-            if failures:
-                raise ExperimentError(f"{exp['name']}: {len(failures)} polic(ies) failed: " +
-                                      "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
+            jobs, results = _fan_out(exp, out, 1, workers, resume is not None, device)
             return [results.get(j.name) or _train_json(j.run) for j in jobs]
         from experiments.train import train_experiment
 
@@ -177,19 +170,29 @@ def experiment_path(name_or_path: str) -> Path:
     return known[name_or_path]
 
 
-def _train_or_load_seeds(exp: dict, out: str | os.PathLike, train: bool, workers: int, seeds: int) -> tuple[Path, bool]:
-    """:func:`train_or_load` of an AMP experiment with several seeds: the jobs of ``out/<name>/seed<k>/``
-    that are not finished (all of them with ``train``) run, checkpointed ones resumed."""
+def _fan_out(exp: dict, out: str | os.PathLike, seeds: int, workers: int, only_pending: bool,
+             device: str = "cpu") -> tuple[list, dict]:
+    """Every (policy × seed) job of the experiment under ``out`` (``only_pending``: those not finished,
+    resumed from their checkpoints), ``workers`` at a time; (all the jobs, {job name: facts} of those
+    run). A failed job is an :class:`ExperimentError` naming each."""
     from experiments.fanout import pending, plan_jobs, run_jobs
 
     jobs = plan_jobs(exp, out, seeds)
-    todo = jobs if train else pending(jobs, exp)
-    if todo:
-        _, failures = run_jobs(exp, todo, workers, resume=not train)
-        if failures:
-            raise ExperimentError(f"{exp['name']}: {len(failures)} of {len(todo)} jobs failed: " +
-                                  "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
-    return Path(out) / exp["name"], bool(todo)
+    todo = pending(jobs, exp) if only_pending else jobs
+    if not todo:
+        return jobs, {}
+    results, failures = run_jobs(exp, todo, workers, resume=only_pending, device=device)
+    if failures:
+        raise ExperimentError(f"{exp['name']}: {len(failures)} of {len(todo)} jobs failed: " +
+                              "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
+    return jobs, results
+
+
+def _train_or_load_seeds(exp: dict, out: str | os.PathLike, train: bool, workers: int, seeds: int) -> tuple[Path, bool]:
+    """:func:`train_or_load` of an AMP experiment with several seeds: the jobs of ``out/<name>/seed<k>/``
+    that are not finished (all of them with ``train``) run, checkpointed ones resumed."""
+    _, results = _fan_out(exp, out, seeds, workers, only_pending=not train)
+    return Path(out) / exp["name"], bool(results)
 
 
 def train_or_load(exp: dict, out: str | os.PathLike, shipped: str | os.PathLike | None = None,

@@ -30,7 +30,7 @@ import yaml
 from motions.clip import Clip
 from motions.humanoid import keypoint_names
 from motions.retarget import solve_retarget
-from motions.kinematics import farthest_travelling_hand, full_body_kinematics, full_body_qpos_names
+from motions.kinematics import axis_rotations, farthest_travelling_hand, full_body_kinematics, full_body_qpos_names
 from motions.skeleton import REQUIRED_ROLES, BVHError  # noqa: F401  (BVHError re-exported: motions.bvh.BVHError)
 
 MAP_DIR = Path(__file__).resolve().parent / "bvh_maps"
@@ -168,16 +168,6 @@ def _is_number(text: str) -> bool:
         return False
 
 
-def _axis_rotations(axis: str, angles_deg: np.ndarray) -> np.ndarray:
-    a = np.radians(angles_deg)
-    c, s = np.cos(a), np.sin(a)
-    one, zero = np.ones_like(a), np.zeros_like(a)
-    rows = {"X": [one, zero, zero, zero, c, -s, zero, s, c],
-            "Y": [c, zero, s, zero, one, zero, -s, zero, c],
-            "Z": [c, -s, zero, s, c, zero, zero, zero, one]}[axis]
-    return np.stack(rows, axis=-1).reshape(a.shape + (3, 3))
-
-
 def bvh_positions(bvh: BVH) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """World positions per frame of every joint and every End Site (file axes and units), (T, 3)."""
     T = bvh.motion.shape[0]
@@ -194,7 +184,7 @@ def bvh_positions(bvh: BVH) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray
             if ch.endswith("position"):
                 local_t[:, "XYZ".index(ch[0])] += values
             else:
-                local_r = local_r @ _axis_rotations(ch[0], values)
+                local_r = local_r @ axis_rotations(ch[0], np.radians(values))
         if j.parent < 0:
             rot, p = local_r, local_t
         else:

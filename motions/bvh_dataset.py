@@ -124,7 +124,8 @@ def import_bvh_folder(folder: str | os.PathLike, targets_csv: str | os.PathLike,
                       test_fraction: float = 0.2, seed: int = 0, map_path: str | os.PathLike | None = None,
                       up: str = "auto", scale: float | None = None,
                       progress: Callable[[int, int], None] | None = None,
-                      extra_files: Callable[[list], dict[str, bytes]] | None = None) -> FolderImport:
+                      extra_files: Callable[[list], dict[str, bytes]] | None = None,
+                      rows: list[TakeRow] | None = None) -> FolderImport:
     """Import every take of ``folder`` listed in ``targets_csv`` into the dataset folder ``out``.
 
     Args:
@@ -136,13 +137,14 @@ def import_bvh_folder(folder: str | os.PathLike, targets_csv: str | os.PathLike,
         map_path, up, scale: as :func:`motions.bvh.retarget_bvh`, for every take.
         progress: called with (takes done, total).
         extra_files: more dataset files from the entries (the CLI adds ``clusters.json``).
+        rows: ``targets_csv`` already read (:func:`read_targets_csv`), else it is read here.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise BVHError(f"{folder}: not a folder of BVH takes")
     if not (math.isfinite(test_fraction) and 0.0 <= test_fraction < 1.0):
         raise BVHError(f"--test must be a fraction in [0, 1), got {test_fraction!r}")
-    rows = read_targets_csv(targets_csv)
+    rows = rows if rows is not None else read_targets_csv(targets_csv)
     check_output_folder(out)  # before minutes of work
     listed = {r.file for r in rows}
     failed: dict[str, str] = {}

@@ -18,6 +18,18 @@ def full_body_qpos_names() -> tuple[str, ...]:
     return ROOT_QPOS_NAMES + hinge_names(build_model("full_body"))
 
 
+def axis_rotations(axis: str, angles: np.ndarray | float) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) by ``angles`` (radians, any shape) about the axis ``"X"``, ``"Y"``
+    or ``"Z"`` (right-handed, active)."""
+    a = np.asarray(angles, dtype=np.float64)
+    c, s = np.cos(a), np.sin(a)
+    one, zero = np.ones_like(a), np.zeros_like(a)
+    rows = {"X": [one, zero, zero, zero, c, -s, zero, s, c],
+            "Y": [c, zero, s, zero, one, zero, -s, zero, c],
+            "Z": [c, -s, zero, s, c, zero, zero, zero, one]}[axis]
+    return np.stack(rows, axis=-1).reshape(a.shape + (3, 3))
+
+
 def point_speed(points: np.ndarray, fps: float) -> np.ndarray:
     """(T, 3) trajectory → (T,) speed, m/s (central differences, one-sided at the ends)."""
     return np.linalg.norm(np.gradient(np.asarray(points, dtype=np.float64), 1.0 / fps, axis=0), axis=-1)

@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 from motions.humanoid import build_model
-from motions.kinematics import full_body_kinematics
+from motions.kinematics import axis_rotations, full_body_kinematics
 
 PARENT = {
     "spine": "pelvis", "chest": "spine", "neck": "chest", "head": "neck",
@@ -158,18 +158,15 @@ def interpolate_qpos(known: np.ndarray, qpos: np.ndarray, at: np.ndarray) -> np.
 
 
 def _ry(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return axis_rotations("Y", a)
 
 
 def _rx(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    return axis_rotations("X", a)
 
 
 def _rz(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return axis_rotations("Z", a)
 
 
 def _wrap_into(angle: float, lo: float, hi: float) -> tuple[float, float]:

@@ -61,7 +61,7 @@ def _mean_tree(trees: list):
     if isinstance(first, bool) or not isinstance(first, (dict, int, float, list)):
         return copy.deepcopy(first)
     if isinstance(first, (int, float)):
-        return float(np.mean([t for t in trees]))
+        return float(np.mean(trees))
     if isinstance(first, list):
         return copy.deepcopy(first)  # intervals: re-made by the parent from the seeds' values
     out = {k: _mean_tree([t[k] for t in trees]) for k in first if all(isinstance(t, dict) and k in t for t in trees)}
@@ -88,7 +88,6 @@ def aggregate(name: str, summaries: dict[str, dict], seed_names: list[str]) -> t
     summary = _mean_tree(trees)
     summary["about"] = {**copy.deepcopy(trees[0].get("about", {})), "seeds": seed_names,
                         "seed_runs": [t.get("about", {}).get("run") for t in trees]}
-    summary["kind"] = trees[0].get("kind")
     table = {}
     for label, path in HEADLINES.items():
         try:
