@@ -6,5 +6,3 @@ clusters: 3
 algorithm:
   amp_cfg:
     discriminator: pfnn
-    input_noise: 1.0        # session 8: instance noise keeps the discriminator at 0.8-0.9 accuracy; smoother,
-                            # −0.015 r_pt on validation (docs/learner.md); what the shipped policies were trained with

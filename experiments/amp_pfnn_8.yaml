@@ -6,5 +6,3 @@ clusters: 8
 algorithm:
   amp_cfg:
     discriminator: pfnn
-    input_noise: 1.0        # session 9: as amp_pfnn_3 (session 8): the discriminator stays at 0.72-0.87 on policy
-                            # pairs and 0.98 of the grid's gestures retract; −0.007 r_pt, faster raise (docs/learner.md)

@@ -1,6 +1,6 @@
-# The shipped AMP recipe (docs/learner.md, sessions 6 and 7): every AMP experiment extends this file
+# The shipped AMP recipe (docs/learner.md, sessions 6, 7 and 10): every AMP experiment extends this file
 # (`extends: recipes/amp.yaml`) and states only what makes it its variant. Not an experiment itself.
-iterations: 900             # per policy: ~3.7 M samples, ~6 min on 2 cores (docs/learner.md)
+iterations: 1500            # per policy: ~6.1 M samples, ~6-7 min on 2 cores (session 10, docs/learner.md)
 validate_every: 50          # keep the iteration whose gestures point, retract and move smoothly best (experiments/validation.py)
 env:
   goal_gate: latch         # ours: r_G ramped in over the clip's raise, paid in the hold, then latched at the hold's best (docs/learner.md)
@@ -18,7 +18,10 @@ actor:
     learn_std: false
 algorithm:
   schedule: fixed            # session 7: with σ fixed at 0.1 the adaptive schedule sat at its 1e-5 floor (KL ∝ Δμ²/σ²)
-  learning_rate: 5.0e-5      # IsaacGymEnvs' HumanoidAMP value; the policy then follows the target's azimuth (docs/learner.md)
+  learning_rate: 1.0e-4      # session 10: 2× IsaacGymEnvs' 5e-5; with 2 epochs it learns sooner on every task tried (docs/learner.md)
+  num_learning_epochs: 2     # session 10: half the PPO passes per sample (was 4): 1.5× the samples per second
   amp_cfg:
+    disc_steps: 1             # session 10: one discriminator step per update (was 2)
+    input_noise: 1.0          # sessions 8-10: instance noise keeps the discriminator informative (0.7-0.9, not 0.99)
     task_reward_weight: 0.7   # ours; the paper's 0.5 / 0.5 trades accuracy for style on our data (docs/learner.md)
     style_reward_weight: 0.3
