@@ -96,7 +96,7 @@ def main(argv=None) -> int:
     (Path(args.run) / "config.yaml").write_text(yaml.safe_dump(
         {"experiment": exp, "task": args.task, "train_cfg": train_cfg(exp), "env_cfg": env.cfg.__dict__}, sort_keys=False))
     result = {"experiment": exp["name"], "task": args.task, "grid_points": int(len(points)),
-              "samples_per_s": samples / (trained * 60), "curve": curve}
+              "set": args.set, "samples_per_s": samples / (trained * 60), "curve": curve}
     print(f"\n{'min':>6s} {'samples':>9s} {'r_pt':>6s} {'angle°':>7s} {'median°':>8s} {'held':>5s} {'back':>5s} "
           f"{'style':>6s} {'accel':>6s} {'peak95':>6s} {'free95':>6s} {'>5Hz':>5s} {'D pol':>5s} {'D exp':>5s}")
     for p in curve:

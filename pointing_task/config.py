@@ -86,6 +86,11 @@ class PointingEnvCfg:
     hand_input: bool = True
     """Give the policy the reference clip's pointing hand (+1 right, −1 left): near the midline either
     hand is plausible, and r_G is paid for the clip's hand only."""
+    mirror_left: bool = False
+    """Show the policy every left-hand episode mirrored, as the right-hand one it mirrors, and mirror
+    its actions back (:mod:`pointing_task.symmetry`): one network learns one arm's pointing and does
+    the other side by symmetry. The discriminator, the rewards and the recorded motion are the real
+    ones. Ours; needs a dataset with its mirrors (the shipped one, or ``import-bvh``)."""
     aim_input: bool = True
     """Give the policy the clip hand's unit elbow→wrist and wrist→target directions (root frame), the
     two vectors whose angle r_pt scores. The paper gives the target position only; with it the policy

@@ -41,6 +41,7 @@ from pointing_task.config import PointingEnvCfg, validate_targets
 from pointing_task.handedness import data_hand, fit_switch_azimuth
 from pointing_task.model import POLICY_SENSOR_OFFSET, ROOT_BODY, TARGET_BODY, build_model, humanoid_bodies
 from pointing_task.observations import CRITIC_EXTRA, observation_layout
+from pointing_task.symmetry import action_mirror, mirror_actions, observation_mirror
 
 
 def _manifest_mtime(root: str) -> int:
@@ -183,6 +184,9 @@ class PointingVecEnv(VecEnv):
         self.num_critic_obs = self.num_policy_obs + sum(s for _, s in CRITIC_EXTRA)
         self.amp_dim = amp_feature_size(len(names), len(self._key_sites))
         """F, the size of φ(s); the discriminator sees pairs of 2F."""
+        if cfg.mirror_left:  # left-hand episodes are shown to the policy as their mirror (pointing_task.symmetry)
+            self._obs_mirror = observation_mirror(layout, bodies, names, m, extra=len(CRITIC_EXTRA))
+            self._act_mirror = action_mirror(m)
         durations = self.library.clip_duration
         self.max_episode_length = int(math.ceil((durations.max() + cfg.episode_margin_s) / self.step_dt))
 
@@ -335,6 +339,10 @@ class PointingVecEnv(VecEnv):
                                       self._steps, self._limit, cfg.aim_input, self._site_xpos, self._xmat,
                                       self._root_body, self._targets, self._clip_right, self._elbow, self._wrist,
                                       critic, self._phase_buf)
+        if cfg.mirror_left:
+            rows = np.flatnonzero(~self._clip_right[self._clip])
+            perm, sign = self._obs_mirror
+            critic[rows] = critic[rows][:, perm] * sign.astype(np.float32)
         critic_t = torch.from_numpy(critic)
         return TensorDict({"policy": critic_t[:, :self.num_policy_obs].clone(), "critic": critic_t,
                            "amp": torch.from_numpy(self._amp.copy())}, batch_size=[self.num_envs], device=self.device)
@@ -353,7 +361,11 @@ class PointingVecEnv(VecEnv):
         if a.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions must have shape {(self.num_envs, self.num_actions)}, got {a.shape}")
         cfg, o = self.cfg, self._out
-        kernels.apply_actions(np.ascontiguousarray(a, dtype=np.float64), float(cfg.action_clip), self._act_offset,
+        a = np.array(a, dtype=np.float64)
+        if cfg.mirror_left:  # the policy acted in the mirrored frame of its left-hand episodes
+            rows = np.flatnonzero(~self._clip_right[self._clip])
+            a[rows] = mirror_actions(a[rows], self._act_offset, self._act_scale, *self._act_mirror, cfg.action_clip)
+        kernels.apply_actions(a, float(cfg.action_clip), self._act_offset,
                               self._act_scale, self._act_lo, self._act_hi, self._ctrl, self._action_prev,
                               self._action_before, self._action_rate)
         self._batch.step(nstep=cfg.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
