@@ -11,6 +11,7 @@ env:
   action_scale: 1.5
   action_rate_weight: 0.05 # ours: −0.05·(‖Δa‖² + ‖Δ²a‖²) in r_G, against chatter at the control rate (docs/learner.md)
   random_start_fraction: 0.5  # half the episodes start at a random clip time (hybrid reference-state init)
+  mirror_left: true         # session 10: left-hand episodes shown mirrored, one arm's problem (pointing_task.symmetry)
 actor:
   distribution_cfg:          # fixed, small action noise (AMP practice; a learned σ grew into chatter: docs/learner.md)
     class_name: GaussianDistribution
