@@ -2,37 +2,33 @@ experiment:
   name: amp_base
   clusters: 1
   num_envs: 256
-  iterations: 900
+  iterations: 2000
   seed: 0
   env:
     goal_gate: latch
-    rest_sigma_m: 0.1
+    rest_sigma_m: 0.25
     rest_after_point: true
     phase_input: true
     action_offset: rest
     action_scale: 1.5
     action_rate_weight: 0.05
     random_start_fraction: 0.5
+    mirror_left: true
   runner:
     num_steps_per_env: 16
     save_interval: 50
   algorithm:
     class_name: rsl_amp:AMPPPO
-    num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
+    num_learning_epochs: 2
     entropy_coef: 0.0
-    learning_rate: 0.0003
-    max_grad_norm: 1.0
-    schedule: adaptive
-    desired_kl: 0.01
+    learning_rate: 0.0001
     amp_cfg:
+      disc_steps: 1
+      input_noise: 1.0
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: mlp
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -54,6 +50,7 @@ experiment:
   update_threads: 2
   validate_every: 50
   validation_targets: 64
+  model: amp
 task: Pointing-All-v0
 train_cfg:
   num_steps_per_env: 16
@@ -65,21 +62,16 @@ train_cfg:
     - critic
   algorithm:
     class_name: rsl_amp:AMPPPO
-    num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
+    num_learning_epochs: 2
     entropy_coef: 0.0
-    learning_rate: 0.0003
-    max_grad_norm: 1.0
-    schedule: adaptive
-    desired_kl: 0.01
+    learning_rate: 0.0001
     amp_cfg:
+      disc_steps: 1
+      input_noise: 1.0
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: mlp
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -101,17 +93,19 @@ train_cfg:
   run_name: amp_base
 env_cfg:
   embodiment: upper_body
-  dataset: /work/main/motions/synthetic
+  dataset: /tmp/wtM/motions/synthetic
   num_clusters: natural
   cluster: null
   control_hz: 30.0
   target_box_m: 0.2
   phase_input: true
   hand_input: true
+  mirror_left: true
   aim_input: true
   goal_gate: latch
-  rest_sigma_m: 0.1
+  rest_sigma_m: 0.25
   rest_after_point: true
+  rest_before_raise: false
   aim_sigma_deg: 0.0
   episode_margin_s: 0.5
   random_start_fraction: 0.5

@@ -2,10 +2,12 @@ experiment:
   name: amp_no_runtime
   clusters: 1
   num_envs: 256
-  iterations: 900
+  iterations: 2000
   seed: 0
   env:
     goal_gate: none
+    rest_sigma_m: 0.0
+    rest_after_point: false
     phase_input: false
     action_offset: rest
     action_scale: 1.5
@@ -16,21 +18,16 @@ experiment:
     save_interval: 50
   algorithm:
     class_name: rsl_amp:AMPPPO
-    num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
+    num_learning_epochs: 2
     entropy_coef: 0.0
-    learning_rate: 0.0003
-    max_grad_norm: 1.0
-    schedule: adaptive
-    desired_kl: 0.01
+    learning_rate: 0.0001
     amp_cfg:
+      disc_steps: 1
+      input_noise: 1.0
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: mlp
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -52,6 +49,7 @@ experiment:
   update_threads: 2
   validate_every: 50
   validation_targets: 64
+  model: amp
 task: Pointing-All-v0
 train_cfg:
   num_steps_per_env: 16
@@ -63,21 +61,16 @@ train_cfg:
     - critic
   algorithm:
     class_name: rsl_amp:AMPPPO
-    num_learning_epochs: 4
-    num_mini_batches: 4
-    clip_param: 0.2
-    gamma: 0.99
-    lam: 0.95
-    value_loss_coef: 1.0
+    num_learning_epochs: 2
     entropy_coef: 0.0
-    learning_rate: 0.0003
-    max_grad_norm: 1.0
-    schedule: adaptive
-    desired_kl: 0.01
+    learning_rate: 0.0001
     amp_cfg:
+      disc_steps: 1
+      input_noise: 1.0
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: mlp
+    schedule: fixed
   actor:
     class_name: MLPModel
     hidden_dims:
@@ -99,7 +92,7 @@ train_cfg:
   run_name: amp_no_runtime
 env_cfg:
   embodiment: upper_body
-  dataset: /work/main/motions/synthetic
+  dataset: /tmp/wtR/motions/synthetic
   num_clusters: natural
   cluster: null
   control_hz: 30.0
@@ -110,6 +103,7 @@ env_cfg:
   goal_gate: none
   rest_sigma_m: 0.0
   rest_after_point: false
+  rest_before_raise: false
   aim_sigma_deg: 0.0
   episode_margin_s: 0.5
   random_start_fraction: 0.5
