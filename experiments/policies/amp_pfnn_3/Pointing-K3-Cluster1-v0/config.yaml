@@ -2,7 +2,7 @@ experiment:
   name: amp_pfnn_3
   clusters: 3
   num_envs: 256
-  iterations: 900
+  iterations: 1500
   seed: 0
   env:
     goal_gate: latch
@@ -13,19 +13,21 @@ experiment:
     action_scale: 1.5
     action_rate_weight: 0.05
     random_start_fraction: 0.5
+    mirror_left: true
   runner:
     num_steps_per_env: 16
     save_interval: 50
   algorithm:
     class_name: rsl_amp:AMPPPO
-    num_learning_epochs: 4
+    num_learning_epochs: 2
     entropy_coef: 0.0
-    learning_rate: 5.0e-05
+    learning_rate: 0.0001
     amp_cfg:
+      disc_steps: 1
+      input_noise: 1.0
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
-      input_noise: 1.0
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -60,14 +62,15 @@ train_cfg:
     - critic
   algorithm:
     class_name: rsl_amp:AMPPPO
-    num_learning_epochs: 4
+    num_learning_epochs: 2
     entropy_coef: 0.0
-    learning_rate: 5.0e-05
+    learning_rate: 0.0001
     amp_cfg:
+      disc_steps: 1
+      input_noise: 1.0
       task_reward_weight: 0.7
       style_reward_weight: 0.3
       discriminator: pfnn
-      input_noise: 1.0
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -90,13 +93,14 @@ train_cfg:
   run_name: amp_pfnn_3
 env_cfg:
   embodiment: upper_body
-  dataset: /tmp/wt/motions/synthetic
+  dataset: /tmp/wtM2/motions/synthetic
   num_clusters: 3
   cluster: 1
   control_hz: 30.0
   target_box_m: 0.2
   phase_input: true
   hand_input: true
+  mirror_left: true
   aim_input: true
   goal_gate: latch
   rest_sigma_m: 0.25
