@@ -84,8 +84,11 @@ def test_ctrl_c_prints_one_line_and_exits_130(tmp_path):
     import signal
     import time
 
+    # SIG_DFL in the child: a suite started as a background job inherits SIGINT ignored, and Python
+    # then installs no KeyboardInterrupt handler (the Ctrl-C would be lost, not the CLI at fault)
     proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "data", "synth", "--out", str(tmp_path / "ds")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(6)  # past the imports, inside the generator
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
