@@ -27,6 +27,11 @@ def swap_side(name: str) -> str:
     return name
 
 
+def hinge_sign(model, name: str) -> float:
+    """How a hinge's angle mirrors: +1 about y, −1 about x or z (module docstring)."""
+    return 1.0 if abs(model.jnt_axis[model.joint(name).id][1]) >= 0.5 else -1.0
+
+
 @functools.lru_cache(maxsize=None)
 def _qpos_mirror_rule() -> tuple[np.ndarray, np.ndarray]:
     """(permutation, sign) with mirrored_qpos = sign * qpos[..., permutation]."""
@@ -35,10 +40,7 @@ def _qpos_mirror_rule() -> tuple[np.ndarray, np.ndarray]:
     perm = np.array([names.index(swap_side(n)) for n in names])
     sign = np.ones(len(names))
     sign[[1, 4, 6]] = -1.0  # root y, quaternion x and z
-    for i, n in enumerate(names[7:], start=7):
-        axis = model.jnt_axis[model.joint(n).id]
-        if abs(axis[1]) < 0.5:  # about x or z
-            sign[i] = -1.0
+    sign[7:] = [hinge_sign(model, n) for n in names[7:]]
     return perm, sign
 
 

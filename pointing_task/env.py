@@ -185,7 +185,8 @@ class PointingVecEnv(VecEnv):
         self.amp_dim = amp_feature_size(len(names), len(self._key_sites))
         """F, the size of φ(s); the discriminator sees pairs of 2F."""
         if cfg.mirror_left:  # left-hand episodes are shown to the policy as their mirror (pointing_task.symmetry)
-            self._obs_mirror = observation_mirror(layout, bodies, names, m, extra=len(CRITIC_EXTRA))
+            perm, sign = observation_mirror(layout, bodies, names, m, extra=len(CRITIC_EXTRA))
+            self._obs_mirror = perm, sign.astype(np.float32)  # the observations' dtype, once
             self._act_mirror = action_mirror(m)
         durations = self.library.clip_duration
         self.max_episode_length = int(math.ceil((durations.max() + cfg.episode_margin_s) / self.step_dt))
@@ -342,7 +343,7 @@ class PointingVecEnv(VecEnv):
         if cfg.mirror_left:
             rows = np.flatnonzero(~self._clip_right[self._clip])
             perm, sign = self._obs_mirror
-            critic[rows] = critic[rows][:, perm] * sign.astype(np.float32)
+            critic[rows] = critic[rows][:, perm] * sign
         critic_t = torch.from_numpy(critic)
         return TensorDict({"policy": critic_t[:, :self.num_policy_obs].clone(), "critic": critic_t,
                            "amp": torch.from_numpy(self._amp.copy())}, batch_size=[self.num_envs], device=self.device)

@@ -29,7 +29,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from motions.mirror import swap_side
+from motions.mirror import hinge_sign, swap_side
 
 POLAR = np.array([1.0, -1.0, 1.0])
 """Sign of a polar vector's (x, y, z) under the reflection."""
@@ -52,7 +52,7 @@ def hinge_mirror(model: mujoco.MjModel, names: Sequence[str]) -> tuple[np.ndarra
     if missing:
         raise ValueError(f"hinges without a mirror partner: {missing}")
     perm = np.array([names.index(swap_side(n)) for n in names])
-    sign = np.array([1.0 if abs(model.jnt_axis[model.joint(n).id][1]) >= 0.5 else -1.0 for n in names])
+    sign = np.array([hinge_sign(model, n) for n in names])
     return perm, sign
 
 
