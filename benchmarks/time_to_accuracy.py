@@ -98,13 +98,13 @@ def main(argv=None) -> int:
     result = {"experiment": exp["name"], "task": args.task, "grid_points": int(len(points)),
               "set": args.set, "samples_per_s": samples / (trained * 60), "curve": curve}
     print(f"\n{'min':>6s} {'samples':>9s} {'r_pt':>6s} {'angle°':>7s} {'median°':>8s} {'held':>5s} {'back':>5s} "
-          f"{'style':>6s} {'accel':>6s} {'peak95':>6s} {'free95':>6s} {'>5Hz':>5s} {'D pol':>5s} {'D exp':>5s}")
+          f"{'style':>6s} {'accel':>6s} {'peak95':>6s} {'free95':>6s} {'>5Hz':>5s} {'onset':>5s} {'D pol':>5s} {'D exp':>5s}")
     for p in curve:
         print(f"{p['minutes']:6.1f} {p['samples'] / 1e6:8.2f}M {p['mean_r_pt']:6.3f} {p['mean_angle_deg']:7.1f} "
               f"{p['median_angle_deg']:8.1f} {p['held_fraction']:5.2f} {p['retracted_fraction']:5.2f} "
               f"{p.get('style_reward') or 0:6.2f} {p['wrist_accel_rms_mps2']:6.1f} {p['peak_wrist_speed_p95_mps']:6.2f} "
               f"{p['free_arm_excursion_p95_m']:6.3f} {p['high_frequency_power']:5.2f} "
-              f"{p.get('disc_acc_policy') or 0:5.2f} {p.get('disc_acc_expert') or 0:5.2f}")
+              f"{p.get('raise_onset_median_s', float('nan')):5.2f} {p.get('disc_acc_policy') or 0:5.2f} {p.get('disc_acc_expert') or 0:5.2f}")
     if args.out:
         from motions.clip import atomic_write_bytes
 

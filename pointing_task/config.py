@@ -10,7 +10,7 @@ import numpy as np
 from motions.dataset import DEFAULT_DATASET
 from motions.humanoid import EMBODIMENTS, TIMESTEP
 
-GOAL_GATES = ("hold", "latch", "none", "ramp")
+GOAL_GATES = ("hold", "hold_latch", "latch", "none", "ramp")
 """When r_G is paid: only while the reference clip holds its point; ramped in over the clip's raise,
 paid in the hold and, after it, latched at the hold's best r_pt whatever the pose ("latch"); at every
 step; or ramped in over the raise, paid in the hold, and not after it (``pointing_task.kernels``)."""
@@ -100,7 +100,9 @@ class PointingEnvCfg:
     """``"none"``: r_G at every step (the paper); ``"hold"``: only while the reference clip holds its
     point; ``"ramp"``: ramped in over the raise, paid in the hold, 0 after; ``"latch"``: as ramp, and
     after the hold the hold's best r_pt whatever the pose (keeping the arm up earns nothing more, and
-    never raising earns the rest pose's poor r_pt for the whole episode). "none" learned more accurate holds with no loss of the gesture's structure in
+    never raising earns the rest pose's poor r_pt for the whole episode); ``"hold_latch"``: paid only
+    in the hold, then latched as "latch" (no ramp: being up before the clip is earns nothing, session
+    11). "none" learned more accurate holds with no loss of the gesture's structure in
     ``benchmarks/goal_gate_experiment.py`` (docs/environment.md)."""
     rest_sigma_m: float = 0.0
     """> 0: after the clip's hold, also reward the pointing wrist's return to where the clip's wrist
@@ -119,6 +121,14 @@ class PointingEnvCfg:
     that the arm waits at rest through the clip's lead-in as the clip's does. Ours: with r_G ramped in
     over the raise, an arm already up when the ramp starts earns more, and the policies raised at
     t = 0 while every clip stands still for its first ~15 % (the speed profile, docs/learner.md)."""
+    lead_in_sigma_m: float = 0.0
+    """> 0: before the clip's raise starts, subtract R_PT_MAX·(1 − exp(−(d/σ)²)) from r_G, d the
+    pointing wrist's distance to where the clip's wrist rests (its first frame): an arm that waits at
+    rest through the lead-in, as every clip's does, pays nothing; one 5 cm off (σ 0.05) pays 63 % of
+    R_PT_MAX a step. Ours (session 11): with r_G ramped in over the raise, setting off at once earns
+    more, and every policy moved its wrist 5 cm within 0.1 s of the start, where the clips wait
+    0.6–1.1 s. A penalty, zero at rest, unlike ``rest_before_raise``'s reward: σ is its own, tight
+    (the rest reward's 0.25 m is 4 % off at 5 cm). 0 (default): off."""
     aim_sigma_deg: float = 0.0
     """> 0: wherever r_G pays r_pt, also pay R_PT_MAX·exp(−(θ/σ)²) of the pointing angle θ (ours). r_pt
     is nearly linear in θ (1° costs 0.0055 of its 0.632), too faint beside the style reward to make a
@@ -182,6 +192,8 @@ class PointingEnvCfg:
             bad("goal_gate", f"must be one of {GOAL_GATES}")
         if not (0.0 <= self.rest_sigma_m <= 1.0):
             bad("rest_sigma_m", "must be in [0, 1] metres")
+        if not (0.0 <= self.lead_in_sigma_m <= 1.0):
+            bad("lead_in_sigma_m", "must be in [0, 1] metres")
         if not 0.0 <= self.aim_sigma_deg <= 90.0:
             bad("aim_sigma_deg", "must be in [0, 90] degrees")
         if self.episode_margin_s < 0:

@@ -35,7 +35,7 @@ def apply_actions(actions, clip, offset, scale, lo, hi, ctrl, previous, before, 
         rate[i] = total
 
 
-GATE_CODES = {"none": 0, "hold": 1, "ramp": 2, "latch": 3}
+GATE_CODES = {"none": 0, "hold": 1, "ramp": 2, "latch": 3, "hold_latch": 4}
 """``PointingEnvCfg.goal_gate`` → the integer the kernels take."""
 
 
@@ -44,12 +44,12 @@ def goal_weight(gate, t, raise_start, hold_start, hold_end) -> float:
     """The weight of r_G at clip time ``t`` (seconds): 1 always (gate 0, "none"); 1 in the hold, else 0
     (1, "hold"); 0 before the raise, rising linearly over the raise to 1 at the hold, 1 in the hold, 0
     after it (2, "ramp"; also 3, "latch", whose r_G after the hold is the hold's best r_pt instead:
-    :func:`evaluate_step`)."""
+    :func:`evaluate_step`); 4, "hold_latch": as "hold", latched after it as "latch"."""
     if gate == 0:
         return 1.0
     if hold_start <= t <= hold_end:
         return 1.0
-    if gate >= 2 and raise_start <= t < hold_start:
+    if (gate == 2 or gate == 3) and raise_start <= t < hold_start:
         return (t - raise_start) / (hold_start - raise_start)
     return 0.0
 
@@ -68,7 +68,7 @@ def rest_weight(t, hold_end, end) -> float:
 @numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
-                  rest_after_point, rest_before_raise, hold_best, start_r_pt, aim_sigma, max_speed, free_root,
+                  rest_after_point, rest_before_raise, lead_in_sigma, hold_best, start_r_pt, aim_sigma, max_speed, free_root,
                   fall_height, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -102,7 +102,7 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         goal[i] = weight * r_pt if (active[i] and not blown[i]) else 0.0
         if aim_sigma > 0.0 and active[i] and not blown[i]:  # a sharp bonus for aiming within a few degrees
             goal[i] += weight * R_PT_MAX * math.exp(-(ang / aim_sigma) ** 2)
-        if gate == 3 and time[i] > hold_end[c] and not blown[i]:  # latched: the pose no longer matters
+        if (gate == 3 or gate == 4) and time[i] > hold_end[c] and not blown[i]:  # latched: the pose no longer matters
             goal[i] = hold_best[i]
         if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:
             hold_best[i] = max(hold_best[i], r_pt)
@@ -120,6 +120,11 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                 for a in range(3):
                     d2 += (site_xpos[i, w, a] - rest_wrist[c, a]) ** 2
                 goal[i] += rw * R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
+        if lead_in_sigma > 0.0 and not blown[i] and time[i] < raise_start[c]:  # wait at rest for the raise
+            d2 = 0.0
+            for a in range(3):
+                d2 += (site_xpos[i, w, a] - rest_wrist[c, a]) ** 2
+            goal[i] -= R_PT_MAX * (1.0 - math.exp(-d2 / (lead_in_sigma * lead_in_sigma)))
         fallen[i] = free_root and (not blown[i]) and qpos[i, 2] < fall_height
         terminated[i] = blown[i] or fallen[i]
         truncated[i] = (steps[i] >= limit[i]) and not terminated[i]

@@ -32,7 +32,8 @@ class ClipTiming:
 
 def goal_weight(gate: str, t: float, clip: ClipTiming) -> float:
     """The weight of r_pt at clip time ``t``: 1 always (``"none"``); 1 in the hold, else 0 (``"hold"``);
-    0 before the raise, rising linearly over the raise, 1 in the hold, 0 after (``"ramp"``, ``"latch"``)."""
+    0 before the raise, rising linearly over the raise, 1 in the hold, 0 after (``"ramp"``, ``"latch"``;
+    ``"hold_latch"`` as ``"hold"``)."""
     if gate == "none":
         return 1.0
     if clip.hold_start <= t <= clip.hold_end:
@@ -44,7 +45,8 @@ def goal_weight(gate: str, t: float, clip: ClipTiming) -> float:
 
 def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "none", hold_best: float = 0.0,
                 start_r_pt: float = 0.0, wrist_to_rest_m: float = 0.0, rest_sigma_m: float = 0.0,
-                rest_after_point: bool = False, rest_before_raise: bool = False, aim_sigma_deg: float = 0.0,
+                rest_after_point: bool = False, rest_before_raise: bool = False, lead_in_sigma_m: float = 0.0,
+                aim_sigma_deg: float = 0.0,
                 action_rate: float = 0.0, action_rate_weight: float = 0.0) -> tuple[float, float]:
     """r_G of one step, and the hold's best r_pt after it (``pointing_task.config.PointingEnvCfg``).
 
@@ -52,7 +54,8 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         angle_rad: ∠(wrist→target, elbow→wrist) of the clip's hand after the step.
         t: the clip time after the step, seconds.
         clip: the reference clip's phase times.
-        gate, rest_sigma_m, rest_after_point, rest_before_raise, aim_sigma_deg, action_rate_weight: the
+        gate, rest_sigma_m, rest_after_point, rest_before_raise, lead_in_sigma_m, aim_sigma_deg,
+            action_rate_weight: the
             env config's fields of those names.
         hold_best: the best r_pt of this episode's hold before the step.
         start_r_pt: r_pt of the episode's start pose.
@@ -64,7 +67,7 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
     goal = weight * r_pt
     if aim_sigma_deg > 0 and weight > 0:  # a sharp bonus for aiming within a few degrees
         goal += weight * R_PT_MAX * math.exp(-(angle_rad / math.radians(aim_sigma_deg)) ** 2)
-    if gate == "latch" and t > clip.hold_end:  # after the hold: the hold's best, whatever the pose
+    if gate in ("latch", "hold_latch") and t > clip.hold_end:  # after the hold: the hold's best, whatever the pose
         goal = hold_best
     if clip.hold_start <= t <= clip.hold_end:
         hold_best = max(hold_best, r_pt)
@@ -79,4 +82,6 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         if rest_before_raise and t < clip.raise_start:
             rest_w = 1.0
         goal += rest_w * R_PT_MAX * math.exp(-(wrist_to_rest_m / rest_sigma_m) ** 2)
+    if lead_in_sigma_m > 0 and t < clip.raise_start:  # waiting at rest for the clip's raise costs nothing
+        goal -= R_PT_MAX * (1.0 - math.exp(-(wrist_to_rest_m / lead_in_sigma_m) ** 2))
     return goal - action_rate_weight * action_rate, hold_best

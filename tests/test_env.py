@@ -435,15 +435,45 @@ def test_rest_before_raise_pays_the_rest_reward_until_the_clip_raises():
         assert np.all(expected[:4][still] > 0.9 * R_PT_MAX)
 
 
+def test_lead_in_penalty_is_zero_at_rest_and_bounded_before_the_raise():
+    cfg = dict(goal_gate="latch", random_start_fraction=0.0, nthread=1)
+    plain = make_vec_env("Pointing-All-v0", 8, seed=0, **cfg)
+    lead = make_vec_env("Pointing-All-v0", 8, seed=0, lead_in_sigma_m=0.05, **cfg)
+    gen = torch.Generator().manual_seed(7)
+    before = after = 0
+    for _ in range(45):
+        a = 0.3 * torch.randn(8, plain.num_actions, generator=gen)
+        a[:4] = torch.from_numpy(lead._action_prev[:4].astype(np.float32))  # hold the start pose
+        _, r, _, _ = plain.step(a)
+        _, r_lead, _, _ = lead.step(a)
+        c, t = lead._clip, lead._time
+        keep = lead._steps > 0
+        d2 = ((clip_hand_wrists(lead) - lead._rest_wrist[c]) ** 2).sum(axis=1)
+        early = t < lead._hold[0][c]
+        # by hand: −R_PT_MAX·(1 − exp(−(d/σ)²)) before the clip raises, nothing after
+        expected = np.where(early, -R_PT_MAX * (1.0 - np.exp(-d2 / 0.05 ** 2)), 0.0)
+        diff = (r_lead - r).numpy()
+        np.testing.assert_allclose(diff[keep], expected[keep], atol=1e-5)
+        assert np.all(diff >= -R_PT_MAX - 1e-6)
+        before += int((keep & early).sum())
+        after += int((keep & ~early).sum())
+        if (keep & early)[:4].any():  # the held start pose pays (almost) nothing
+            assert np.all(diff[:4][(keep & early)[:4]] > -0.02)
+    assert before > 0 and after > 0
+
+
 REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards.goal_reward) is checked under
     dict(goal_gate="latch", rest_sigma_m=0.25, rest_after_point=True, action_rate_weight=0.05, action_offset="rest",
          random_start_fraction=0.5),
     dict(goal_gate="none", aim_sigma_deg=5.0, random_start_fraction=0.5),
     dict(goal_gate="ramp", rest_sigma_m=0.1, rest_before_raise=True, random_start_fraction=0.0),
+    dict(goal_gate="latch", rest_sigma_m=0.25, rest_after_point=True, lead_in_sigma_m=0.05, random_start_fraction=0.3),
+    dict(goal_gate="hold_latch", rest_sigma_m=0.25, rest_after_point=True, random_start_fraction=0.3),
 ]
 
 
-@pytest.mark.parametrize("options", REFERENCE_CONFIGS, ids=["latch_rest_rate", "none_aim", "ramp_rest_before"])
+@pytest.mark.parametrize("options", REFERENCE_CONFIGS,
+                         ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "hold_latch"])
 def test_kernel_reward_equals_the_plain_python_reference(options):
     from motions.reward import pointing_angle
     from pointing_task.rewards import ClipTiming, goal_reward
@@ -469,7 +499,8 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
                 angle, float(env._time[i]), timing, gate=cfg.goal_gate, hold_best=float(hold_best_before[i]),
                 start_r_pt=float(start_r[i]), wrist_to_rest_m=float(np.linalg.norm(wrists[i] - env._rest_wrist[c])),
                 rest_sigma_m=cfg.rest_sigma_m, rest_after_point=cfg.rest_after_point,
-                rest_before_raise=cfg.rest_before_raise, aim_sigma_deg=cfg.aim_sigma_deg,
+                rest_before_raise=cfg.rest_before_raise, lead_in_sigma_m=cfg.lead_in_sigma_m,
+                aim_sigma_deg=cfg.aim_sigma_deg,
                 action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight)
             assert float(r[i]) == pytest.approx(expected, abs=1e-5)
             assert env._hold_best[i] == pytest.approx(best, abs=1e-9)

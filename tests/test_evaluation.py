@@ -116,8 +116,28 @@ def test_gesture_quality_by_hand():
     assert q["free_arm_excursion_m"] == pytest.approx(1.0)
 
 
+def test_raise_onset_is_when_the_wrist_leaves_its_start():
+    fps = 30.0
+    t = np.arange(61) / fps
+    still = np.zeros((61, 3))
+    # at 1 m/s from the first frame: 5 cm away at t = 0.05 s (between frames 1 and 2)
+    line = np.stack([t, np.zeros_like(t), np.zeros_like(t)], axis=1)
+    assert gesture_quality(_two_wrist_motion(line, still, fps))["raise_onset_s"] == pytest.approx(0.05)
+    # still for 0.5 s, then 1 m/s upward: 0.55 s
+    late = np.zeros((61, 3))
+    late[:, 2] = np.maximum(t - 0.5, 0.0)
+    assert gesture_quality(_two_wrist_motion(late, still, fps))["raise_onset_s"] == pytest.approx(0.55)
+    # a 1 cm idle sway is no onset; an arm that never leaves counts the whole motion (2 s)
+    sway = np.zeros((61, 3))
+    sway[:, 1] = 0.01 * np.sin(2 * np.pi * t)
+    assert gesture_quality(_two_wrist_motion(sway, still, fps))["raise_onset_s"] == pytest.approx(2.0)
+    # the free arm's movement is not the pointing arm's onset
+    assert gesture_quality(_two_wrist_motion(still, line, fps))["raise_onset_s"] == pytest.approx(2.0)
+
+
 def test_motion_quality_summaries():
-    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0))) for v in range(1, 21)]
+    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0, 0.9))) for v in range(1, 21)]
+    assert all(len(r) == len(QUALITY_MEASURES) for r in rows)
     s = motion_quality(rows)
     # 1 … 20: mean 10.5, median 10.5, p95 by linear interpolation 1 + 0.95·19 = 19.05, max 20
     assert s["wrist_accel_rms_mps2"] == pytest.approx({"mean": 10.5, "median": 10.5, "p95": 19.05, "max": 20.0})

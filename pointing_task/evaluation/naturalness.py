@@ -16,9 +16,12 @@
   systems at 30 fps and clips at 60 fps are measured alike): the pointing wrist's acceleration RMS
   (second differences, m/s²), its peak speed (forward differences, m/s), the free (non-pointing)
   wrist's largest distance from where it started (m), and the share of the pointing wrist's velocity
-  power above 5 Hz (Hann-windowed periodogram). Chatter at the 30 Hz control rate is a 15 Hz
-  zig-zag: it inflates the acceleration and the high-frequency share; a jerky start, the peak speed;
-  a waving free arm, the excursion.
+  power above 5 Hz (Hann-windowed periodogram), and the raise's onset: the time until the pointing
+  wrist is first :data:`ONSET_DISTANCE_M` from where it started (s; the motion's duration if it never
+  gets there). Chatter at the 30 Hz control rate is a 15 Hz zig-zag: it inflates the acceleration and
+  the high-frequency share; a jerky start, the peak speed; a waving free arm, the excursion; an arm
+  that sets off at once instead of waiting through the lead-in as every clip does, the onset (the
+  clips wait 0.6–1.2 s).
 """
 
 from __future__ import annotations
@@ -37,7 +40,11 @@ PROFILE_SAMPLES = 100
 HIGH_FREQUENCY_HZ = 5.0
 """Velocity power above this counts as high-frequency (a pointing stroke lasts ≥ 0.3 s: its power is
 below ~3 Hz)."""
-QUALITY_MEASURES = ("wrist_accel_rms_mps2", "peak_wrist_speed_mps", "free_arm_excursion_m", "high_frequency_power")
+ONSET_DISTANCE_M = 0.05
+"""m: the pointing wrist this far from where it started marks the raise's onset (the clips' idle sway
+is under 1 cm)."""
+QUALITY_MEASURES = ("wrist_accel_rms_mps2", "peak_wrist_speed_mps", "free_arm_excursion_m", "high_frequency_power",
+                    "raise_onset_s")
 """The per-gesture columns of :func:`motion_quality`."""
 
 
@@ -111,7 +118,7 @@ def naturalness(motions, gt_motions) -> dict:
 
 
 def gesture_quality(motion) -> dict:
-    """The four motion-quality measures of one gesture (module docstring), at 30 fps.
+    """The five motion-quality measures of one gesture (module docstring), at 30 fps.
 
     Returns:
         {measure: float} with the keys of :data:`QUALITY_MEASURES`.
@@ -132,7 +139,19 @@ def gesture_quality(motion) -> dict:
         total = power.sum()
         # a velocity constant to rounding error has no spectrum to share out (1e-10 (m/s)²/Hz)
         high = float(power[freq > HIGH_FREQUENCY_HZ].sum() / total) if total > 1e-10 else 0.0
-    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high)))
+    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist))))
+
+
+def raise_onset(wrist: np.ndarray, fps: float = FPS) -> float:
+    """Seconds until a (T, 3) wrist trajectory is first :data:`ONSET_DISTANCE_M` from its first frame
+    (linearly interpolated between frames); its duration if it never is."""
+    d = np.linalg.norm(wrist - wrist[0], axis=1)
+    beyond = np.flatnonzero(d >= ONSET_DISTANCE_M)
+    if len(beyond) == 0:
+        return float((len(wrist) - 1) / fps)
+    k = int(beyond[0])  # k ≥ 1: d[0] = 0
+    frac = (ONSET_DISTANCE_M - d[k - 1]) / (d[k] - d[k - 1])
+    return float((k - 1 + frac) / fps)
 
 
 def motion_quality(rows) -> dict:

@@ -320,21 +320,31 @@ def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
 
     rows = [["clips (train)", f"{clips['wrist_accel_rms_mps2']['median']:.1f}", "",
              f"{clips['peak_wrist_speed_mps']['p95']:.2f} (max {clips['peak_wrist_speed_mps']['max']:.2f})", "",
-             f"{clips['free_arm_excursion_m']['p95'] * 100:.1f}", f"{clips['high_frequency_power']['mean']:.1%}"]]
+             f"{clips['free_arm_excursion_m']['p95'] * 100:.1f}", f"{clips['high_frequency_power']['mean']:.1%}",
+             _onset(clips)]]
     for name in systems:
         q = quality[name]
         rows.append([name, f"{q['wrist_accel_rms_mps2']['median']:.1f}", ratio(name, "wrist_accel_rms_mps2", "median"),
                      f"{q['peak_wrist_speed_mps']['p95']:.2f}",
                      f"{q['peak_wrist_speed_mps']['p95'] / clips['peak_wrist_speed_mps']['max']:.2f}×",
-                     f"{q['free_arm_excursion_m']['p95'] * 100:.1f}", f"{q['high_frequency_power']['mean']:.1%}"])
+                     f"{q['free_arm_excursion_m']['p95'] * 100:.1f}", f"{q['high_frequency_power']['mean']:.1%}",
+                     _onset(q)])
     return ("Motion quality over the grid's gestures (chatter, jerk, free arm)",
-            ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz"],
+            ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz", "onset"],
             rows,
                 "Every gesture resampled to 30 fps. accel RMS: the pointing wrist's second differences, median "
                 "over gestures (m/s²). peak speed: its largest forward-difference speed, 95th percentile over "
                 "gestures (m/s), against the fastest training clip. free arm: the non-pointing wrist's largest "
                 "distance from where it started, 95th percentile (cm). > 5 Hz: the mean share of the pointing "
-                "wrist's velocity power above 5 Hz (chatter at the 30 Hz control rate sits at 15 Hz).")
+                "wrist's velocity power above 5 Hz (chatter at the 30 Hz control rate sits at 15 Hz). onset: "
+                "the median time until the pointing wrist is 5 cm from where it started (s; the clips wait "
+                "through a lead-in, an arm that sets off at once shows here).")
+
+
+def _onset(quality: dict) -> str:
+    """The median raise onset of a motion-quality summary, or "–" for one from before it existed."""
+    onset = quality.get("raise_onset_s")
+    return "–" if onset is None else f"{onset['median']:.2f} s"
 
 
 def _fraction(value: float | None) -> str:
@@ -617,7 +627,9 @@ def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: 
         q = metrics["systems"].get(col, {}).get("motion_quality")
         label = col if q is None else (f"{col}: peak p95 {q['peak_wrist_speed_mps']['p95']:.1f} m/s, accel "
                                        f"{q['wrist_accel_rms_mps2']['median']:.1f} m/s², >5 Hz "
-                                       f"{q['high_frequency_power']['mean']:.0%}")
+                                       f"{q['high_frequency_power']['mean']:.0%}"
+                                       + ("" if "raise_onset_s" not in q else
+                                          f", onset {q['raise_onset_s']['median']:.2f} s"))
         axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label)
     axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
     axes[1].set_xlabel("normalised time (motion start → end)")
