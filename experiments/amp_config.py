@@ -27,6 +27,7 @@ DEFAULTS = {
               "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.3}},
     "critic": {"class_name": "MLPModel", "hidden_dims": [256, 128], "activation": "elu", "obs_normalization": True},
     "update_threads": 2,
+    "lr_final_fraction": 1.0,
     "validate_every": 0,
     "validation_targets": 64,
 }
@@ -79,7 +80,9 @@ def experiment_model():
         "num_envs": (pydantic.PositiveInt, ...), "iterations": (pydantic.PositiveInt, ...),
         "seed": (pydantic.NonNegativeInt, ...), "env": (env, ...), "runner": (runner, ...),
         "algorithm": (algorithm, ...), "actor": (model, ...), "critic": (model, ...),
-        "update_threads": (pydantic.PositiveInt, ...), "validate_every": (pydantic.NonNegativeInt, ...),
+        "update_threads": (pydantic.PositiveInt, ...),
+        "lr_final_fraction": (pydantic.confloat(gt=0.0, le=1.0), ...),
+        "validate_every": (pydantic.NonNegativeInt, ...),
         "validation_targets": (pydantic.PositiveInt, ...)})
 
 
@@ -99,6 +102,9 @@ def load_amp_experiment(raw: dict, where: str) -> dict:
     if not exp["name"] or not isinstance(exp["name"], str):
         raise ExperimentError(f"{where}: 'name' (a string) is required")
     validate(experiment_model(), exp, where)
+    if exp["lr_final_fraction"] < 1.0 and exp["algorithm"].get("schedule", "adaptive") != "fixed":
+        raise ExperimentError(f"{where}: lr_final_fraction < 1 needs algorithm.schedule: fixed (the adaptive "
+                              "schedule sets the learning rate itself)")
     from pointing_task.registry import TaskError, make_env_cfg
     from rsl_amp import AMPConfig
 
@@ -109,6 +115,14 @@ def load_amp_experiment(raw: dict, where: str) -> dict:
         raise ExperimentError(f"{where}: {e}") from None
     exp["model"] = "amp"
     return exp
+
+
+def learning_rate_at(exp: dict, iteration: int) -> float:
+    """The PPO learning rate of ``iteration`` (0-based): ``algorithm.learning_rate`` decayed linearly to
+    ``lr_final_fraction`` of it at the experiment's last iteration (1.0: fixed)."""
+    lr = float(exp["algorithm"]["learning_rate"])
+    last = max(int(exp["iterations"]) - 1, 1)
+    return lr * (1.0 - (1.0 - float(exp["lr_final_fraction"])) * min(max(iteration, 0), last) / last)
 
 
 def task_ids(exp: dict) -> list[str]:

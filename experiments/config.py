@@ -15,6 +15,7 @@ Top-level keys (all optional except ``name``):
     actor: {...}                # rsl-rl MLPModel kwargs (hidden_dims, activation, obs_normalization, distribution_cfg)
     critic: {...}
     update_threads: 2           # torch threads for the update (collection always uses 1)
+    lr_final_fraction: 1.0      # PPO's learning rate decays linearly to this fraction of it by the last iteration (1: fixed)
     validate_every: 0           # iterations between validations; the best is kept as policy.pt (0: the last)
     validation_targets: 64      # gestures per validation (experiments/validation.py)
 

@@ -202,12 +202,16 @@ def train_or_load(exp: dict, out: str | os.PathLike, shipped: str | os.PathLike 
     into ``out/<name>`` (always when ``train``). An interrupted run of the same experiment in
     ``out/<name>`` is resumed from its checkpoints, not started again. ``workers``: policies trained
     side by side (experiments/fanout.py); ``seeds`` > 1: an AMP experiment's seeds in
-    ``out/<name>/seed<k>/``, trained where missing (the shipped policies are one seed)."""
+    ``out/<name>/seed<k>/``, trained where missing, or the shipped policies if they have that many
+    seeds and nothing of the experiment is in ``out``."""
     kind = experiment_kind(exp)
-    if seeds > 1 and kind.model == "amp":
-        return _train_or_load_seeds(exp, out, train, workers, seeds)
     local = Path(out) / exp["name"]
     shipped = Path(shipped) if shipped is not None else SHIPPED_POLICIES / exp["name"]
+    if seeds > 1 and kind.model == "amp":
+        if not train and not local.exists() and len(RunFolder(shipped).seed_folders()) == seeds \
+                and kind.finished(shipped, exp):
+            return shipped, False  # the shipped policies have these seeds
+        return _train_or_load_seeds(exp, out, train, workers, seeds)
     if kind.interrupted(local, exp):
         print(f"{exp['name']}: resuming the interrupted run in {local}", file=sys.stderr, flush=True)
         kind.train(exp, out, resume=local, workers=workers)

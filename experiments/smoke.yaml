@@ -6,7 +6,9 @@ iterations: 3
 runner:
   num_steps_per_env: 8
   save_interval: 2
+lr_final_fraction: 0.5     # exercise the learning-rate decay (3e-4 → 1.5e-4 by the last iteration)
 algorithm:
+  schedule: fixed
   num_learning_epochs: 1
   num_mini_batches: 2
   amp_cfg:

@@ -26,7 +26,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from experiments.amp_config import task_ids, train_cfg
+from experiments.amp_config import learning_rate_at, task_ids, train_cfg
 from experiments.errors import ExperimentError, git_commit
 from experiments.validation import PolicyValidator
 from pointing_task.run_folder import POLICY_FILE, RunFolder  # the one rule for what is evaluated
@@ -104,7 +104,9 @@ def ship_run(run: str | Path, dest: str | Path) -> list[Path]:
     if missing:
         raise ExperimentError(f"{run}: not finished: {', '.join(missing)} (needs config.yaml, train.json and "
                               f"{POLICY_FILE})")
-    return _ship_files(run, Path(dest), {t: ("config.yaml", "train.json", POLICY_FILE) for t in tasks})
+    subs = [f"{seed.name}/" for seed in folder.seed_folders()] if folder.is_multi_seed() else [""]
+    return _ship_files(run, Path(dest), {f"{sub}{t}": ("config.yaml", "train.json", POLICY_FILE)
+                                         for sub in subs for t in tasks})
 
 
 def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> list[Path]:
@@ -116,14 +118,16 @@ def _ship_files(run: Path, dest: Path, files: dict[str, tuple[str, ...]]) -> lis
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = staging_folder(dest)
     try:
+        from pointing_task.evaluation.report import CURVES, read_curves
+
         for sub, names in files.items():
-            (tmp / sub).mkdir(exist_ok=True)
+            (tmp / sub).mkdir(parents=True, exist_ok=True)
             for name in names:
                 shutil.copy2(run / sub / name, tmp / sub / name)
             if any((run / sub).glob("events.out.tfevents.*")):  # the training curves, compact, for the report
-                from pointing_task.evaluation.report import CURVES, read_curves
-
                 read_curves(run / sub, every=5).to_csv(tmp / sub / CURVES, float_format="%.5g")
+            elif (run / sub / CURVES).is_file():  # a shipped policy shipped again keeps its curves
+                shutil.copy2(run / sub / CURVES, tmp / sub / CURVES)
         replace_folder(tmp, dest)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -292,6 +296,16 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
     disc_sums: dict = {}  # the discriminator's statistics summed since the last validation
     disc_count = 0
 
+    def set_learning_rate(iteration: int) -> None:
+        """PPO's learning rate for the update of ``iteration`` (``lr_final_fraction``; fixed at 1.0)."""
+        lr = learning_rate_at(exp, iteration)
+        runner.alg.learning_rate = lr
+        for group in runner.alg.optimizer.param_groups:
+            group["lr"] = lr
+
+    if exp["lr_final_fraction"] < 1.0:
+        set_learning_rate(first)
+
     def after_update() -> None:
         """Tick the bar; every validate_every iterations score the policy and keep the best
         (experiments/validation.py), with the discriminator's mean statistics since the last validation."""
@@ -299,6 +313,8 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
         done += 1
         iteration = first + done - 1
         bar.update(1)
+        if exp["lr_final_fraction"] < 1.0:
+            set_learning_rate(iteration + 1)
         for key in DISCRIMINATOR_STATS:
             if key in losses:
                 disc_sums[key] = disc_sums.get(key, 0.0) + float(losses[key])

@@ -63,9 +63,19 @@ class RunFolder:
         """{task id: folder} of every policy whose training has started (it has a config.yaml)."""
         return {p.parent.name: p.parent for p in sorted(self.path.glob(f"*/{CONFIG_FILE}"))}
 
+    def is_multi_seed(self) -> bool:
+        """Whether this is a multi-seed run: ``seed<k>`` folders and no task folder of its own."""
+        return bool(self.seed_folders()) and not self.task_folders()
+
+    def primary(self) -> Path:
+        """The folder a single system loads: the first seed's of a multi-seed run, else this one."""
+        return self.seed_folders()[0] if self.is_multi_seed() else self.path
+
     def expected_tasks(self) -> list[str] | None:
-        """The task ids the run's experiment trains (from a task's recorded config), or None if no
-        policy has started."""
+        """The task ids the run's experiment trains (from a task's recorded config; a multi-seed run's
+        first seed), or None if no policy has started."""
+        if self.is_multi_seed():
+            return RunFolder(self.primary()).expected_tasks()
         folders = self.task_folders()
         if not folders:
             return None
@@ -88,11 +98,16 @@ class RunFolder:
         model is."""
         if self.is_moglow:
             return all((self.path / f).is_file() for f in (CONFIG_FILE, FACTS_FILE, MOGLOW_FILE))
+        if self.is_multi_seed():  # every seed
+            return all(RunFolder(seed).is_finished(tasks) for seed in self.seed_folders())
         tasks = tasks if tasks is not None else self.expected_tasks()
         return bool(tasks) and all(self.policy_finished(t) for t in tasks)
 
     def unfinished(self, tasks: list[str] | None = None) -> list[str]:
-        """The policies of ``tasks`` (default: the experiment's) that are not finished."""
+        """The policies of ``tasks`` (default: the experiment's) that are not finished (``seed<k>/<task>``
+        in a multi-seed run)."""
+        if self.is_multi_seed():
+            return [f"{seed.name}/{t}" for seed in self.seed_folders() for t in RunFolder(seed).unfinished(tasks)]
         tasks = tasks if tasks is not None else (self.expected_tasks() or [])
         return [t for t in tasks if not self.policy_finished(t)]
 

@@ -139,6 +139,8 @@ def test_smoke_training_writes_full_checkpoints_and_one_events_file(smoke_runs):
     assert len(list(run.glob("events.out.tfevents.*"))) == 1  # one learn() call, one events file
     ckpt = torch.load(run / "model_2.pt", weights_only=False)
     assert "discriminator_state_dict" in ckpt and ckpt["iter"] == 2
+    # smoke.yaml decays the learning rate linearly to half of 3e-4 by its last iteration
+    assert [g["lr"] for g in ckpt["optimizer_state_dict"]["param_groups"]] == [pytest.approx(1.5e-4)]
     for name, value in ckpt["actor_state_dict"].items():
         assert torch.isfinite(value).all(), name
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -155,6 +157,8 @@ def test_smoke_training_resumes_after_the_last_iteration(smoke_runs):
     run = smoke_runs["resumed"] / "Pointing-All-v0"
     facts = json.loads((run / "train.json").read_text())
     assert facts["iterations"] == 6 and (run / "model_5.pt").is_file()  # continued after iteration 2
+    ckpt = torch.load(run / "model_5.pt", weights_only=False)  # the decay follows the new total
+    assert [g["lr"] for g in ckpt["optimizer_state_dict"]["param_groups"]] == [pytest.approx(1.5e-4)]
     assert [v["iteration"] for v in facts["validations"]] == [0, 1, 2, 3, 4, 5]  # the earlier ones carried over
     assert facts["kept"] == max(facts["validations"], key=lambda v: v["score"])
     assert torch.load(run / "policy.pt", weights_only=False)["iter"] == facts["kept_iteration"]
@@ -234,6 +238,25 @@ def test_main_job_loads_the_shipped_policies_and_reports(tmp_path):
     shipped_recipe = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_pfnn_8.yaml")["iterations"]
     assert len(about["policies"]) == 8 and all(f["iterations"] == shipped_recipe for f in about["policies"].values())
     assert (tmp_path / "report.pdf").stat().st_size > 10_000
+
+
+def test_learning_rate_decays_linearly_to_its_final_fraction(tmp_path):
+    from experiments.amp_config import learning_rate_at
+
+    exp = {"algorithm": {"learning_rate": 1e-4}, "iterations": 1500, "lr_final_fraction": 0.1}
+    # 1e-4 · (1 − 0.9 · i / 1499): 1e-4 at the first iteration, 1e-5 at the last, 5.503e-5 at 749
+    assert learning_rate_at(exp, 0) == pytest.approx(1e-4)
+    assert learning_rate_at(exp, 1499) == pytest.approx(1e-5)
+    assert learning_rate_at(exp, 749) == pytest.approx(5.503e-5, rel=1e-3)
+    assert learning_rate_at(exp, 5000) == pytest.approx(1e-5)  # past the end: the final rate
+    assert learning_rate_at({**exp, "lr_final_fraction": 1.0}, 900) == pytest.approx(1e-4)
+    path = tmp_path / "decay.yaml"  # with the adaptive schedule the decay would fight it: refused
+    path.write_text("name: decay\nlr_final_fraction: 0.5\n")
+    with pytest.raises(ExperimentError, match="schedule: fixed"):
+        load_experiment(path)
+    path.write_text("name: decay\nlr_final_fraction: 0.0\nalgorithm:\n  schedule: fixed\n")
+    with pytest.raises(ExperimentError, match="lr_final_fraction"):
+        load_experiment(path)
 
 
 def test_validation_score_shrinks_a_gesture_faster_than_the_peak_limit():

@@ -55,3 +55,51 @@ def test_shipping_an_unfinished_run_names_what_is_missing(tmp_path):
     with pytest.raises(ExperimentError, match="not finished: Pointing-K3-Cluster0-v0"):
         ship_run(run, tmp_path / "shipped")
     assert not (tmp_path / "shipped").exists()
+
+
+def _multi_seed(tmp_path: Path, seeds: int = 2) -> Path:
+    """A multi-seed run made of copies of the shipped amp_base policy (seed<k>/Pointing-All-v0)."""
+    root = tmp_path / "runs" / "amp_base"
+    src = RunFolder(SHIPPED_POLICIES / "amp_base").primary()
+    for k in range(seeds):
+        shutil.copytree(src, root / f"seed{k}")
+    return root
+
+
+def test_a_multi_seed_run_is_finished_when_every_seed_is_and_loads_its_first_seed_alone(tmp_path, monkeypatch):
+    from pointing_task.evaluation.policy import PolicySystem
+
+    root = _multi_seed(tmp_path)
+    folder = RunFolder(root)
+    assert folder.is_multi_seed() and folder.primary() == root / "seed0"
+    assert folder.expected_tasks() == ["Pointing-All-v0"] and folder.is_finished() and folder.unfinished() == []
+    system = PolicySystem(root)  # alone (pointing point, the study's stimuli): its first seed
+    assert system.run == root / "seed0" and system.describe()["seed"] == "seed0"
+    monkeypatch.chdir(tmp_path)
+    assert default_policy_run("amp_base") == Path("runs") / "amp_base"  # a finished multi-seed run is used
+    os.remove(root / "seed1" / "Pointing-All-v0" / "policy.pt")
+    assert not folder.is_finished() and folder.unfinished() == ["seed1/Pointing-All-v0"]
+    assert default_policy_run("amp_base") == SHIPPED_POLICIES / "amp_base"
+    assert not RunFolder(SHIPPED_POLICIES / "amp_pfnn_3").is_multi_seed()
+
+
+def test_shipping_a_multi_seed_run_keeps_its_seeds_and_curves(tmp_path):
+    from experiments.train import ship_run
+
+    root = _multi_seed(tmp_path)
+    (root / "seed1" / "Pointing-All-v0" / "model_0.pt").write_bytes(b"a training checkpoint: not shipped")
+    ship_run(root, tmp_path / "shipped")
+    for k in range(2):
+        task = tmp_path / "shipped" / f"seed{k}" / "Pointing-All-v0"
+        assert sorted(p.name for p in task.iterdir()) == ["config.yaml", "curves.csv", "policy.pt", "train.json"]
+    assert RunFolder(tmp_path / "shipped").is_finished()
+
+
+def test_main_takes_shipped_seeds_when_they_are_the_seeds_asked_for(tmp_path):
+    from experiments.config import load_experiment
+    from experiments.kinds import train_or_load
+
+    shipped = _multi_seed(tmp_path, seeds=2)
+    exp = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_base.yaml")
+    assert train_or_load(exp, tmp_path / "out", shipped=shipped, seeds=2) == (shipped, False)
+    assert train_or_load(exp, tmp_path / "out", shipped=shipped) == (shipped, False)  # one seed asked: all shown

@@ -119,7 +119,11 @@ class PolicySystem(System):
     def __init__(self, run: str | Path):
         from pointing_task.run_folder import RunFolder, RunNotFinished
 
-        self.run = Path(run)
+        folder = RunFolder(run)
+        self.seed = folder.primary().name if folder.is_multi_seed() else None
+        """A multi-seed run is one system per seed in the evaluation; alone (``pointing point``, the
+        study's stimuli) it is its first seed's policies."""
+        self.run = folder.primary()
         folder = RunFolder(self.run)
         expected = folder.expected_tasks()
         if not expected:
@@ -143,7 +147,8 @@ class PolicySystem(System):
         for task, folder in self.tasks.items():
             facts = folder / "train.json"
             policies[task] = json.loads(facts.read_text()) if facts.exists() else {}
-        return {"run": str(self.run), "clusters": self.num_clusters, "policies": policies}
+        return {"run": str(self.run), "clusters": self.num_clusters, "policies": policies,
+                **({"seed": self.seed} if self.seed else {})}
 
     def generate(self, targets: np.ndarray) -> list[Motion]:
         from pointing_task.clusters import nearest_cluster

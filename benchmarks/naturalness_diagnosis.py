@@ -1,0 +1,103 @@
+"""Where a system's distance to the clips comes from: the Fréchet distance split by feature, the raise's
+onset, and what a later start would change.
+
+For each system, its gestures at the held-out test clips' targets (as the evaluation makes them) are
+compared with those clips:
+
+* the Fréchet distance over all window features (the evaluation's number), its mean term, and the
+  distance over one feature group alone: positions or velocities, window means or sds, and each
+  keypoint's 12 columns;
+* the raise's onset (median, s) and the speed-profile correlation with the clips';
+* the same two numbers and the Fréchet distance with every gesture shifted later by ``--delays``
+  seconds (its first frame held, its end cut): if the gap were the onset's, this would close it.
+
+    python benchmarks/naturalness_diagnosis.py [--systems gt_nn amp_pfnn_8 amp_base] [--delays 0.5 0.8]
+        [--out FILE.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+import torch
+
+
+def feature_columns(kind: str, stat: str, keypoints: list[str], names: list[str]) -> list[int]:
+    """Columns of :func:`naturalness.window_features` rows: [mean(frame), sd(frame)], a frame being
+    [positions (K × 3), velocities (K × 3)] over ``names`` (K keypoints)."""
+    k3 = 3 * len(names)
+    base = (0 if stat == "mean" else 2 * k3) + (0 if kind == "pos" else k3)
+    return [base + 3 * names.index(n) + a for n in keypoints for a in range(3)]
+
+
+def delayed(motion, seconds: float):
+    """The motion shifted later by ``seconds``: its first frame held, as many frames cut at the end."""
+    from pointing_task.evaluation.motion import Motion
+
+    k = min(int(round(seconds * motion.fps)), len(motion.keypoints) - 2)
+    kp = motion.keypoints if k <= 0 else np.concatenate(
+        [np.repeat(motion.keypoints[:1], k, axis=0), motion.keypoints[:len(motion.keypoints) - k]])
+    return Motion(kp, motion.keypoint_names, motion.fps, motion.hand, None)
+
+
+def diagnose(motions, gt_motions, delays) -> dict:
+    from pointing_task.evaluation import naturalness as nat
+
+    names = [n for n in nat.FEATURE_KEYPOINTS if n != "pelvis"]
+    gt = np.concatenate([nat.window_features(m) for m in gt_motions])
+    feats = np.concatenate([nat.window_features(m) for m in motions])
+    (mu1, _), (mu2, _) = nat._gaussian(feats), nat._gaussian(gt)
+    groups = {f"{kind} {stat}": nat.frechet_distance(feats[:, c], gt[:, c])
+              for kind in ("pos", "vel") for stat in ("mean", "sd")
+              for c in [feature_columns(kind, stat, names, names)]}
+    per_keypoint = {n: nat.frechet_distance(
+        feats[:, sum((feature_columns(k, s, [n], names) for k in ("pos", "vel") for s in ("mean", "sd")), [])],
+        gt[:, sum((feature_columns(k, s, [n], names) for k in ("pos", "vel") for s in ("mean", "sd")), [])])
+        for n in names}
+
+    def timing(ms) -> dict:
+        f = np.concatenate([nat.window_features(m) for m in ms])
+        return {"frechet_distance": nat.frechet_distance(f, gt),
+                "raise_onset_median_s": float(np.median([nat.gesture_quality(m)["raise_onset_s"] for m in ms])),
+                "speed_profile_r": nat.naturalness(ms, gt_motions)["speed_profile_r"]}
+
+    return {"frechet_distance": nat.frechet_distance(feats, gt), "mean_term": float(np.sum((mu1 - mu2) ** 2)),
+            "groups": groups, "per_keypoint": per_keypoint,
+            "delayed": {f"{d:g}": timing([delayed(m, d) for m in motions]) for d in [0.0, *delays]}}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--systems", nargs="+", default=["gt_nn", "amp_pfnn_8", "amp_base"])
+    parser.add_argument("--delays", nargs="*", type=float, default=[0.5, 0.8])
+    parser.add_argument("--out")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    from common import write_json
+
+    from motions.dataset import load_dataset
+    from pointing_task.evaluation.motion import Motion
+    from pointing_task.evaluation.systems import load_system
+
+    test = load_dataset().split("test")
+    gt = [Motion.from_clip(c) for c in test]
+    targets = np.array([c.target for c in test])
+    doc = {"test_clips": len(test), "systems": {}}
+    for name in args.systems:
+        r = doc["systems"][name] = diagnose(load_system(name).generate(targets), gt, args.delays)
+        top = sorted(r["per_keypoint"].items(), key=lambda kv: -kv[1])[:4]
+        print(f"{name}: Fréchet {r['frechet_distance']:.3f} (mean term {r['mean_term']:.3f}); "
+              + ", ".join(f"{k} {v:.3f}" for k, v in r["groups"].items()) + "; largest: "
+              + ", ".join(f"{k} {v:.3f}" for k, v in top))
+        for d, t in r["delayed"].items():
+            print(f"    start {d} s later: Fréchet {t['frechet_distance']:.3f}, onset {t['raise_onset_median_s']:.2f} s, "
+                  f"speed-profile r {t['speed_profile_r']:+.2f}")
+    if args.out:
+        write_json(args.out, doc)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
