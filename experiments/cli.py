@@ -159,6 +159,19 @@ def cmd_figures(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}")
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from motions.synth_dataset import COMPARE_RTOL, compare_datasets
+
+    differences = compare_datasets(args.dir, args.other)
+    for line in differences[:20]:
+        print(line, file=sys.stderr)
+    if differences:
+        print(f"{args.dir} and {args.other} differ in {len(differences)} file(s)", file=sys.stderr)
+        return 1
+    print(f"{args.dir} and {args.other} hold the same dataset (numbers within {COMPARE_RTOL:g})")
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace) -> None:
     from motions.dataset import load_dataset
 
@@ -512,7 +525,7 @@ def _add_evaluation_commands(sub) -> None:
 
 
 def _add_data_commands(data) -> None:
-    """data synth, import-bvh, export-bvh, clusters, figures, validate."""
+    """data synth, import-bvh, export-bvh, clusters, figures, compare, validate."""
     p = data.add_parser("synth", help="generate the synthetic pointing dataset")
     p.add_argument("--seed", type=int, default=0, help="random seed (0 gives the shipped dataset)")
     p.add_argument("--out", required=True, help="output dataset folder")
@@ -548,6 +561,12 @@ def _add_data_commands(data) -> None:
     p.add_argument("dir", help="dataset folder")
     p.add_argument("--out", required=True, help="output figure (.pdf, .png or .svg)")
     p.set_defaults(func=cmd_figures)
+
+    p = data.add_parser("compare", help="whether two dataset folders hold the same clips (numbers to 1e-9: "
+                                        "the generator's last bits differ between CPUs)")
+    p.add_argument("dir", help="a dataset folder")
+    p.add_argument("other", help="the dataset folder to compare it with")
+    p.set_defaults(func=cmd_compare)
 
     p = data.add_parser("validate", help="check every clip of a dataset folder against the format")
     p.add_argument("dir", help="dataset folder")

@@ -95,3 +95,80 @@ def synthesize_dataset(
     }
     write_dataset(Path(out), entries, manifest, extra_files(entries) if extra_files else None)
     return {**manifest, "clips": [e[0] for e in entries]}
+
+
+COMPARE_RTOL = 1e-9
+"""Relative tolerance of :func:`compare_datasets` (absolute too, for values near 0): the generator's
+floating point differs in the last bits between CPUs (a clip's duration 0.9262280523432237 on one,
+…240 on another: 1e-14), never by this much unless the generator itself changed."""
+
+
+def _close(a, b, rtol: float) -> bool:
+    """Equal, numbers within ``rtol``, recursively through JSON-like values and arrays."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k], rtol) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_close(x, y, rtol) for x, y in zip(a, b))
+    if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or isinstance(b, str) or a is None or b is None:
+        return a == b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return bool(np.isclose(a, b, rtol=rtol, atol=rtol, equal_nan=True))
+    return a == b
+
+
+def _npz_difference(a: Path, b: Path, rtol: float) -> str | None:
+    import json
+
+    with np.load(a) as x, np.load(b) as y:
+        if sorted(x.files) != sorted(y.files):
+            return f"arrays {sorted(x.files)} against {sorted(y.files)}"
+        for key in sorted(x.files):
+            u, v = x[key], y[key]
+            if u.shape != v.shape or u.dtype.kind != v.dtype.kind:
+                return f"{key}: shape {u.shape} {u.dtype} against {v.shape} {v.dtype}"
+            if u.dtype.kind in "fc":  # a float32 array's last bit is 1e-7: its tolerance is 8 of them
+                tol = max(rtol, 8 * float(np.finfo(u.dtype).eps))
+                if not np.allclose(u, v, rtol=tol, atol=tol, equal_nan=True):
+                    return f"{key}: differs by up to {float(np.nanmax(np.abs(u - v))):.3g}"
+            elif u.dtype.kind == "U" and u.ndim == 0:  # a JSON document (the clip's params)
+                try:
+                    same = _close(json.loads(str(u)), json.loads(str(v)), rtol)
+                except ValueError:
+                    same = str(u) == str(v)
+                if not same:
+                    return f"{key}: differs"
+            elif not np.array_equal(u, v):
+                return f"{key}: differs"
+    return None
+
+
+def compare_datasets(a: str | os.PathLike, b: str | os.PathLike, rtol: float = COMPARE_RTOL) -> list[str]:
+    """What differs between two dataset folders, one line per file (empty: the same): the same file
+    names; clips (.npz) with the same arrays, numbers within ``rtol`` (float32 arrays within 8 units
+    of their last place, ~1e-6); JSON files with the same
+    content, numbers within ``rtol``; any other file byte for byte."""
+    import json
+
+    a, b = Path(a), Path(b)
+    for folder in (a, b):
+        if not folder.is_dir():
+            raise FileNotFoundError(f"{folder}: no such dataset folder")
+    names = {p.name for p in a.iterdir() if not p.name.startswith(".")}
+    others = {p.name for p in b.iterdir() if not p.name.startswith(".")}
+    out = [f"{n}: only in {a}" for n in sorted(names - others)] + [f"{n}: only in {b}" for n in sorted(others - names)]
+    for name in sorted(names & others):
+        x, y = a / name, b / name
+        if x.read_bytes() == y.read_bytes():
+            continue
+        if name.endswith(".npz"):
+            why = _npz_difference(x, y, rtol)
+        elif name.endswith(".json"):
+            try:
+                why = None if _close(json.loads(x.read_text()), json.loads(y.read_text()), rtol) else "differs"
+            except ValueError:
+                why = "differs"
+        else:
+            why = "differs"
+        if why:
+            out.append(f"{name}: {why}")
+    return out

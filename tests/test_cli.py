@@ -167,3 +167,13 @@ def test_a_usage_error_is_one_line_and_the_parser_loads_nothing_heavy():
              "print(sorted(m for m in ('numpy', 'torch', 'mujoco', 'matplotlib', 'scipy') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
+
+
+def test_data_compare_exits_0_for_the_same_dataset_and_1_naming_what_differs(tmp_path):
+    shipped = Path(__file__).parent.parent / "motions" / "synthetic"
+    r = pointing("data", "compare", str(shipped), str(shipped))
+    assert r.returncode == 0 and "hold the same dataset" in r.stdout, r.stderr
+    (tmp_path / "manifest.json").write_text("{}")
+    r = pointing("data", "compare", str(tmp_path), str(shipped))
+    n = len(list(shipped.iterdir()))  # every other file missing here, and the manifest different
+    assert r.returncode == 1 and "test_000.npz: only in" in r.stderr and f"differ in {n} file(s)" in r.stderr

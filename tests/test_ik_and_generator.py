@@ -7,7 +7,7 @@ from motions.figures import gesture_profiles
 from motions.generator import PointingGenerator, SynthConfig, minimum_jerk, neutral_posture, target_from_cylinder
 from motions.pointing_ik import PointingIK
 from motions.reward import R_PT_MAX
-from motions.synth_dataset import PAPER_SCOTT_BANDWIDTH, scott_bandwidth, synthesize_dataset
+from motions.synth_dataset import PAPER_SCOTT_BANDWIDTH, compare_datasets, scott_bandwidth, synthesize_dataset
 
 
 def test_minimum_jerk_hand_computed():
@@ -57,14 +57,38 @@ def test_generator_is_deterministic(tmp_path):
     assert (tmp_path / "a" / "train_000.npz").read_bytes() != (tmp_path / "c" / "train_000.npz").read_bytes()
 
 
-def test_shipped_dataset_is_reproduced_byte_for_byte(tmp_path, shipped):
+def test_shipped_dataset_is_reproduced(tmp_path, shipped):
     from pointing_task.clusters import cluster_files  # what `pointing data synth` adds
 
     synthesize_dataset(tmp_path / "ds", seed=0, extra_files=cluster_files)
     names = sorted(p.name for p in shipped.root.iterdir() if not p.name.startswith("."))
     assert names == sorted(p.name for p in (tmp_path / "ds").iterdir())
-    for name in names:
-        assert (tmp_path / "ds" / name).read_bytes() == (shipped.root / name).read_bytes(), name
+    # byte for byte on the CPU that made it; elsewhere the last bits of the floats differ (1e-14)
+    assert compare_datasets(tmp_path / "ds", shipped.root) == []
+
+
+def test_compare_datasets_tells_last_bits_from_a_change(tmp_path, shipped):
+    import json
+    import shutil
+
+    a = tmp_path / "a"
+    shutil.copytree(shipped.root, a)
+    clip = a / "train_003.npz"
+    with np.load(clip) as z:
+        arrays = {k: z[k] for k in z.files}
+    params = json.loads(str(arrays["params"]))
+    params["durations_s"]["raise"] *= 1 + 3e-16 * 50  # a few units in the last place
+    arrays["params"] = np.array(json.dumps(params))
+    arrays["keypoints"] = arrays["keypoints"] * (1 + 1e-14)
+    np.savez(clip, **arrays)
+    assert clip.read_bytes() != (shipped.root / "train_003.npz").read_bytes()
+    assert compare_datasets(a, shipped.root) == []  # the same dataset
+    arrays["keypoints"] = arrays["keypoints"] + 1e-5  # 10 µm: a different dataset
+    np.savez(clip, **arrays)
+    (difference,) = compare_datasets(a, shipped.root)
+    assert difference.startswith("train_003.npz: keypoints: differs by up to 1e-05"), difference
+    (a / "test_000.npz").unlink()
+    assert f"test_000.npz: only in {shipped.root}" in compare_datasets(a, shipped.root)
 
 
 def test_shipped_dataset_shape(shipped):

@@ -25,6 +25,7 @@ from pointing_task.evaluation import paper  # noqa: E402
 from motions.clip import atomic_write_bytes  # noqa: E402
 from pointing_task.evaluation.accuracy import RETRACTED_M  # noqa: E402
 from pointing_task.evaluation.run import METRICS  # noqa: E402
+from pointing_task.evaluation.seeds import SEPARATOR  # noqa: E402
 
 A4 = (8.27, 11.69)
 
@@ -623,14 +624,17 @@ def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: 
     axes[0].set_ylabel("fraction of the clip's peak")
     axes[0].legend(fontsize=7)
     v = np.linspace(0, 1, len(prof))
-    for col in prof.columns:
+    shown = [c for c in prof.columns if SEPARATOR not in c]  # a multi-seed system: its mean, not each seed
+    colours = plt.get_cmap("tab10")  # past ten lines the colours come round again, dashed
+    for k, col in enumerate(shown):
         q = metrics["systems"].get(col, {}).get("motion_quality")
         label = col if q is None else (f"{col}: peak p95 {q['peak_wrist_speed_mps']['p95']:.1f} m/s, accel "
                                        f"{q['wrist_accel_rms_mps2']['median']:.1f} m/s², >5 Hz "
                                        f"{q['high_frequency_power']['mean']:.0%}"
                                        + ("" if "raise_onset_s" not in q else
                                           f", onset {q['raise_onset_s']['median']:.2f} s"))
-        axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label)
+        axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label, color=colours(k % 10),
+                     ls="-" if k < 10 else "--")
     axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
     axes[1].set_xlabel("normalised time (motion start → end)")
     axes[1].set_ylabel("pointing-wrist speed (m/s)")
