@@ -52,10 +52,10 @@ def diagnose(motions, gt_motions, delays) -> dict:
     groups = {f"{kind} {stat}": nat.frechet_distance(feats[:, c], gt[:, c])
               for kind in ("pos", "vel") for stat in ("mean", "sd")
               for c in [feature_columns(kind, stat, names, names)]}
-    per_keypoint = {n: nat.frechet_distance(
-        feats[:, sum((feature_columns(k, s, [n], names) for k in ("pos", "vel") for s in ("mean", "sd")), [])],
-        gt[:, sum((feature_columns(k, s, [n], names) for k in ("pos", "vel") for s in ("mean", "sd")), [])])
-        for n in names}
+    per_keypoint = {}
+    for n in names:  # the keypoint's 12 columns: positions and velocities, window means and sds
+        c = [col for k in ("pos", "vel") for s in ("mean", "sd") for col in feature_columns(k, s, [n], names)]
+        per_keypoint[n] = nat.frechet_distance(feats[:, c], gt[:, c])
 
     def timing(ms) -> dict:
         f = np.concatenate([nat.window_features(m) for m in ms])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 from pathlib import Path
 from typing import Callable
@@ -117,8 +118,6 @@ def _close(a, b, rtol: float) -> bool:
 
 
 def _npz_difference(a: Path, b: Path, rtol: float) -> str | None:
-    import json
-
     with np.load(a) as x, np.load(b) as y:
         if sorted(x.files) != sorted(y.files):
             return f"arrays {sorted(x.files)} against {sorted(y.files)}"
@@ -147,8 +146,6 @@ def compare_datasets(a: str | os.PathLike, b: str | os.PathLike, rtol: float = C
     names; clips (.npz) with the same arrays, numbers within ``rtol`` (float32 arrays within 8 units
     of their last place, ~1e-6); JSON files with the same
     content, numbers within ``rtol``; any other file byte for byte."""
-    import json
-
     a, b = Path(a), Path(b)
     for folder in (a, b):
         if not folder.is_dir():

@@ -66,6 +66,15 @@ def rest_weight(t, hold_end, end) -> float:
 
 
 @numba.njit(cache=True)
+def squared_distance(p, q) -> float:
+    """‖p − q‖² of two 3-vectors."""
+    d2 = 0.0
+    for a in range(3):
+        d2 += (p[a] - q[a]) ** 2
+    return d2
+
+
+@numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
                   rest_after_point, rest_before_raise, lead_in_sigma, hold_best, start_r_pt, aim_sigma, max_speed, free_root,
@@ -116,14 +125,10 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
             if early:
                 rw = 1.0
             if rw > 0.0:
-                d2 = 0.0
-                for a in range(3):
-                    d2 += (site_xpos[i, w, a] - rest_wrist[c, a]) ** 2
+                d2 = squared_distance(site_xpos[i, w], rest_wrist[c])
                 goal[i] += rw * R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
         if lead_in_sigma > 0.0 and not blown[i] and time[i] < raise_start[c]:  # wait at rest for the raise
-            d2 = 0.0
-            for a in range(3):
-                d2 += (site_xpos[i, w, a] - rest_wrist[c, a]) ** 2
+            d2 = squared_distance(site_xpos[i, w], rest_wrist[c])
             goal[i] -= R_PT_MAX * (1.0 - math.exp(-d2 / (lead_in_sigma * lead_in_sigma)))
         fallen[i] = free_root and (not blown[i]) and qpos[i, 2] < fall_height
         terminated[i] = blown[i] or fallen[i]

@@ -631,8 +631,7 @@ def _speed_profile_page(pdf, folder: Path, metrics: dict, grids: dict, systems: 
         label = col if q is None else (f"{col}: peak p95 {q['peak_wrist_speed_mps']['p95']:.1f} m/s, accel "
                                        f"{q['wrist_accel_rms_mps2']['median']:.1f} m/s², >5 Hz "
                                        f"{q['high_frequency_power']['mean']:.0%}"
-                                       + ("" if "raise_onset_s" not in q else
-                                          f", onset {q['raise_onset_s']['median']:.2f} s"))
+                                       + ("" if "raise_onset_s" not in q else f", onset {_onset(q)}"))
         axes[1].plot(v, prof[col], lw=2.5 if col == "gt" else 1.2, label=label, color=colours(k % 10),
                      ls="-" if k < 10 else "--")
     axes[1].set_title("Mean pointing-wrist speed over the time-normalised motion (test targets)")
