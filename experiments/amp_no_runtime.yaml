@@ -9,7 +9,6 @@ env:
   rest_sigma_m: 0.0
   rest_after_point: false
   phase_input: false
-  mirror_left: false       # session 10: the shipped policy was trained before mirror_left joined the recipe (docs/learner.md)
 algorithm:
   amp_cfg:
     discriminator: mlp

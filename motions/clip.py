@@ -82,6 +82,20 @@ class Clip:
         except ValueError:
             raise KeyError(f"clip has no keypoint {name!r}; it has {list(self.keypoint_names)}") from None
 
+    def lead_in_frames(self, keep_s: float) -> int:
+        """Frames before the raise beyond its last ``keep_s`` seconds: what :meth:`trimmed` drops."""
+        return max(0, int(self.phase_bounds[0]) - int(round(keep_s * self.fps)))
+
+    def trimmed(self, keep_s: float) -> "Clip":
+        """This clip without its lead-in but the last ``keep_s`` seconds before the raise starts:
+        frames, phase bounds and clip time start there (``params["trimmed_lead_in_frames"]`` says
+        how many frames went)."""
+        drop = self.lead_in_frames(keep_s)
+        return dataclasses.replace(
+            self, qpos=self.qpos[drop:], keypoints=self.keypoints[drop:],
+            phase_bounds=np.asarray(self.phase_bounds, dtype=np.int64) - drop,
+            params={**self.params, "trimmed_lead_in_frames": drop})
+
 
 def _array_bytes(arr: np.ndarray) -> bytes:
     buf = io.BytesIO()

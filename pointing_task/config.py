@@ -10,7 +10,7 @@ import numpy as np
 from motions.dataset import DEFAULT_DATASET
 from motions.humanoid import EMBODIMENTS, TIMESTEP
 
-GOAL_GATES = ("hold", "hold_latch", "latch", "none", "ramp")
+GOAL_GATES = ("cap_latch", "hold", "hold_latch", "latch", "none", "ramp")
 """When r_G is paid: only while the reference clip holds its point; ramped in over the clip's raise,
 paid in the hold and, after it, latched at the hold's best r_pt whatever the pose ("latch"); at every
 step; or ramped in over the raise, paid in the hold, and not after it (``pointing_task.kernels``)."""
@@ -102,7 +102,9 @@ class PointingEnvCfg:
     after the hold the hold's best r_pt whatever the pose (keeping the arm up earns nothing more, and
     never raising earns the rest pose's poor r_pt for the whole episode); ``"hold_latch"``: paid only
     in the hold, then latched as "latch" (no ramp: being up before the clip is earns nothing, session
-    11). "none" learned more accurate holds with no loss of the gesture's structure in
+    11); ``"cap_latch"``: as "latch", but over the raise r_G = min(r_pt, w·R_PT_MAX), the ramp's
+    weight w a cap instead of a factor: an arm that keeps up with the ramp earns all of it and one
+    ahead of it nothing more, so neither setting off early nor rushing the raise pays (session 12). "none" learned more accurate holds with no loss of the gesture's structure in
     ``benchmarks/goal_gate_experiment.py`` (docs/environment.md)."""
     rest_sigma_m: float = 0.0
     """> 0: after the clip's hold, also reward the pointing wrist's return to where the clip's wrist
@@ -121,6 +123,16 @@ class PointingEnvCfg:
     that the arm waits at rest through the clip's lead-in as the clip's does. Ours: with r_G ramped in
     over the raise, an arm already up when the ramp starts earns more, and the policies raised at
     t = 0 while every clip stands still for its first ~15 % (the speed profile, docs/learner.md)."""
+    trim_lead_in: bool = False
+    """Start every clip ``lead_in_keep_s`` before its raise: episodes, clip time, the phase, the goal
+    gate's clock, reference starts and expert pairs all begin there, and the clip's stand before it
+    is not part of the task. Evaluation shows the stand the nearest clip dropped as its first pose held
+    still, before the policy runs (:func:`pointing_task.evaluation.policy.rollout_motions`). Ours
+    (session 12): the lead-in is a stand still of 0.4–0.9 s that no reward can ask for without a
+    trap (``lead_in_sigma_m``); every policy set off at once within it, so its raise came 0.5–0.8 s
+    early and its phase was out of step with the clips' for the whole gesture."""
+    lead_in_keep_s: float = 0.1
+    """With ``trim_lead_in``: seconds of the lead-in kept before each clip's raise starts."""
     lead_in_sigma_m: float = 0.0
     """> 0: before the clip's raise starts, subtract R_PT_MAX·(1 − exp(−(d/σ)²)) from r_G, d the
     pointing wrist's distance to where the clip's wrist rests (its first frame): an arm that waits at
@@ -192,6 +204,8 @@ class PointingEnvCfg:
             bad("goal_gate", f"must be one of {GOAL_GATES}")
         if not (0.0 <= self.rest_sigma_m <= 1.0):
             bad("rest_sigma_m", "must be in [0, 1] metres")
+        if not (0.0 <= self.lead_in_keep_s <= 2.0):
+            bad("lead_in_keep_s", "must be in [0, 2] seconds")
         if not (0.0 <= self.lead_in_sigma_m <= 1.0):
             bad("lead_in_sigma_m", "must be in [0, 1] metres")
         if not 0.0 <= self.aim_sigma_deg <= 90.0:

@@ -124,7 +124,12 @@ class PointingVecEnv(VecEnv):
             indices = load_clusters(cfg.dataset).partition(cfg.num_clusters).clip_indices(cfg.cluster)
         self.clip_indices = indices
         """Indices (into the dataset's training split) of this task's clips."""
-        self.library = MotionLibrary([train[i] for i in indices], cfg.embodiment)
+        clips = [train[i] for i in indices]
+        if cfg.trim_lead_in:
+            clips = [c.trimmed(cfg.lead_in_keep_s) for c in clips]
+        self.library = MotionLibrary(clips, cfg.embodiment)
+        self.lead_in_trimmed_s = np.array([c.params.get("trimmed_lead_in_frames", 0) / c.fps for c in clips])
+        """(clips,) seconds of each task clip's lead-in that ``trim_lead_in`` dropped (0 without it)."""
         self.switch_azimuth_deg = fit_switch_azimuth(np.array([c.target for c in train]), [c.hand for c in train])
         """Where the dataset's pointing hand changes from right to left (degrees, :mod:`pointing_task.handedness`)."""
         half = cfg.target_box_m / 2
@@ -457,6 +462,11 @@ class PointingVecEnv(VecEnv):
     def clip_hands(self) -> list[str]:
         """(num_envs,) the pointing hand of each env's reference clip, ``"right"`` or ``"left"``."""
         return ["right" if r else "left" for r in self._clip_right[self._clip]]
+
+    @property
+    def clip_lead_in_s(self) -> np.ndarray:
+        """(num_envs,) seconds of lead-in that ``trim_lead_in`` dropped from each env's reference clip."""
+        return self.lead_in_trimmed_s[self._clip]
 
     @property
     def site_positions(self) -> np.ndarray:

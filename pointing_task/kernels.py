@@ -35,7 +35,7 @@ def apply_actions(actions, clip, offset, scale, lo, hi, ctrl, previous, before, 
         rate[i] = total
 
 
-GATE_CODES = {"none": 0, "hold": 1, "ramp": 2, "latch": 3, "hold_latch": 4}
+GATE_CODES = {"none": 0, "hold": 1, "ramp": 2, "latch": 3, "hold_latch": 4, "cap_latch": 5}
 """``PointingEnvCfg.goal_gate`` → the integer the kernels take."""
 
 
@@ -44,12 +44,13 @@ def goal_weight(gate, t, raise_start, hold_start, hold_end) -> float:
     """The weight of r_G at clip time ``t`` (seconds): 1 always (gate 0, "none"); 1 in the hold, else 0
     (1, "hold"); 0 before the raise, rising linearly over the raise to 1 at the hold, 1 in the hold, 0
     after it (2, "ramp"; also 3, "latch", whose r_G after the hold is the hold's best r_pt instead:
-    :func:`evaluate_step`); 4, "hold_latch": as "hold", latched after it as "latch"."""
+    :func:`evaluate_step`); 4, "hold_latch": as "hold", latched after it as "latch"; 5, "cap_latch": as
+    "latch", but over the raise the weight caps r_G instead of scaling it (:func:`evaluate_step`)."""
     if gate == 0:
         return 1.0
     if hold_start <= t <= hold_end:
         return 1.0
-    if (gate == 2 or gate == 3) and raise_start <= t < hold_start:
+    if (gate == 2 or gate == 3 or gate == 5) and raise_start <= t < hold_start:
         return (t - raise_start) / (hold_start - raise_start)
     return 0.0
 
@@ -108,10 +109,13 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         weight = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
         active[i] = weight > 0.0
         r_pt = r_pt_of_angle(ang)
-        goal[i] = weight * r_pt if (active[i] and not blown[i]) else 0.0
+        if gate == 5:  # capped: an arm ahead of the ramp earns no more than one keeping up with it
+            goal[i] = min(r_pt, weight * R_PT_MAX) if (active[i] and not blown[i]) else 0.0
+        else:
+            goal[i] = weight * r_pt if (active[i] and not blown[i]) else 0.0
         if aim_sigma > 0.0 and active[i] and not blown[i]:  # a sharp bonus for aiming within a few degrees
             goal[i] += weight * R_PT_MAX * math.exp(-(ang / aim_sigma) ** 2)
-        if (gate == 3 or gate == 4) and time[i] > hold_end[c] and not blown[i]:  # latched: the pose no longer matters
+        if (gate == 3 or gate == 4 or gate == 5) and time[i] > hold_end[c] and not blown[i]:  # latched: the pose no longer matters
             goal[i] = hold_best[i]
         if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:
             hold_best[i] = max(hold_best[i], r_pt)

@@ -32,13 +32,13 @@ class ClipTiming:
 
 def goal_weight(gate: str, t: float, clip: ClipTiming) -> float:
     """The weight of r_pt at clip time ``t``: 1 always (``"none"``); 1 in the hold, else 0 (``"hold"``);
-    0 before the raise, rising linearly over the raise, 1 in the hold, 0 after (``"ramp"``, ``"latch"``;
-    ``"hold_latch"`` as ``"hold"``)."""
+    0 before the raise, rising linearly over the raise, 1 in the hold, 0 after (``"ramp"``, ``"latch"``,
+    ``"cap_latch"``; ``"hold_latch"`` as ``"hold"``)."""
     if gate == "none":
         return 1.0
     if clip.hold_start <= t <= clip.hold_end:
         return 1.0
-    if gate in ("ramp", "latch") and clip.raise_start <= t < clip.hold_start:
+    if gate in ("ramp", "latch", "cap_latch") and clip.raise_start <= t < clip.hold_start:
         return (t - clip.raise_start) / (clip.hold_start - clip.raise_start)
     return 0.0
 
@@ -64,10 +64,11 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
     """
     r_pt = reward_from_angle(angle_rad)
     weight = goal_weight(gate, t, clip)
-    goal = weight * r_pt
+    # cap_latch: over the raise the weight caps r_pt (weight · R_PT_MAX), so being ahead earns nothing
+    goal = min(r_pt, weight * R_PT_MAX) if gate == "cap_latch" else weight * r_pt
     if aim_sigma_deg > 0 and weight > 0:  # a sharp bonus for aiming within a few degrees
         goal += weight * R_PT_MAX * math.exp(-(angle_rad / math.radians(aim_sigma_deg)) ** 2)
-    if gate in ("latch", "hold_latch") and t > clip.hold_end:  # after the hold: the hold's best, whatever the pose
+    if gate in ("latch", "hold_latch", "cap_latch") and t > clip.hold_end:  # after the hold: the hold's best, whatever the pose
         goal = hold_best
     if clip.hold_start <= t <= clip.hold_end:
         hold_best = max(hold_best, r_pt)

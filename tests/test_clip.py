@@ -124,3 +124,21 @@ def test_staging_folders_of_dead_processes_are_removed(tmp_path):
     new = staging_folder(out)
     assert new.is_dir() and new.name.startswith(f".ds.pid{os.getpid()}.")
     assert not dead.exists() and live.exists() and other.exists()
+
+
+def test_trimming_the_lead_in_keeps_the_gesture_and_moves_the_bounds(clip):
+    raise_start = int(clip.phase_bounds[0])
+    keep = 6  # frames of lead-in kept
+    trimmed = clip.trimmed(keep / clip.fps)
+    drop = raise_start - keep
+    assert drop > 0 and clip.lead_in_frames(keep / clip.fps) == drop
+    assert trimmed.num_frames == clip.num_frames - drop
+    np.testing.assert_array_equal(trimmed.phase_bounds, clip.phase_bounds - drop)
+    assert trimmed.phase_bounds[0] == keep
+    np.testing.assert_array_equal(trimmed.qpos, clip.qpos[drop:])
+    np.testing.assert_array_equal(trimmed.keypoints[0], clip.keypoints[drop])
+    assert trimmed.params["trimmed_lead_in_frames"] == drop and "trimmed_lead_in_frames" not in clip.params
+    validate_arrays(clip_to_arrays(trimmed))  # still a valid clip
+    # keeping more lead-in than the clip has drops nothing
+    whole = clip.trimmed(10.0)
+    assert whole.num_frames == clip.num_frames and whole.params["trimmed_lead_in_frames"] == 0

@@ -468,12 +468,14 @@ REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards
     dict(goal_gate="none", aim_sigma_deg=5.0, random_start_fraction=0.5),
     dict(goal_gate="ramp", rest_sigma_m=0.1, rest_before_raise=True, random_start_fraction=0.0),
     dict(goal_gate="latch", rest_sigma_m=0.25, rest_after_point=True, lead_in_sigma_m=0.05, random_start_fraction=0.3),
+    dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, action_rate_weight=0.05,
+         action_offset="rest", trim_lead_in=True, random_start_fraction=0.5),
     dict(goal_gate="hold_latch", rest_sigma_m=0.25, rest_after_point=True, random_start_fraction=0.3),
 ]
 
 
 @pytest.mark.parametrize("options", REFERENCE_CONFIGS,
-                         ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "hold_latch"])
+                         ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "cap_latch_trimmed", "hold_latch"])
 def test_kernel_reward_equals_the_plain_python_reference(options):
     from motions.reward import pointing_angle
     from pointing_task.rewards import ClipTiming, goal_reward
@@ -520,3 +522,33 @@ def test_read_only_accessors_match_the_simulation():
     steps = env.episode_steps
     steps[:] = 0  # copies: the env's own state is untouched
     assert (env.episode_steps > 0).all()
+
+
+def test_a_trimmed_lead_in_starts_every_clock_shortly_before_the_raise():
+    from pointing_task.evaluation.policy import rollout_motions
+
+    cfg = dict(goal_gate="latch", random_start_fraction=0.0, nthread=1)
+    whole = make_vec_env("Pointing-All-v0", 4, seed=0, **cfg)
+    trim = make_vec_env("Pointing-All-v0", 4, seed=0, trim_lead_in=True, lead_in_keep_s=0.1, **cfg)
+    fps = whole.library.clip_fps
+    raise_whole, raise_trim = whole._hold[0], trim._hold[0]
+    # every clip now raises 0.1 s (6 frames at 60 fps) after its start, and lost exactly what came before
+    np.testing.assert_allclose(raise_trim, 6 / fps)
+    np.testing.assert_allclose(trim.lead_in_trimmed_s, raise_whole - 6 / fps)
+    np.testing.assert_allclose(trim.library.clip_duration, whole.library.clip_duration - trim.lead_in_trimmed_s)
+    assert np.all(whole.lead_in_trimmed_s == 0.0)
+    # the expert's phase 0 is the trimmed start: the first pair of a clip is its pose 0.1 s before the raise
+    clip = trim.library.clips[0]
+    np.testing.assert_array_equal(clip.keypoints[0], whole.library.clips[0].keypoints[clip.params["trimmed_lead_in_frames"]])
+    assert trim.max_episode_length < whole.max_episode_length
+    # evaluation shows the dropped stand first, as the start pose held still, then the episode
+    targets = trim.library.targets[:4]
+    motions = rollout_motions(lambda obs: torch.zeros(4, trim.num_actions), trim, targets)
+    stand = np.rint(trim.clip_lead_in_s * trim.cfg.control_hz).astype(int)
+    assert np.all(stand > 0)
+    for m, n, steps in zip(motions, stand, trim.episode_steps):
+        assert len(m.keypoints) == n + steps + 1
+        np.testing.assert_array_equal(m.keypoints[:n + 1], np.repeat(m.keypoints[:1], n + 1, axis=0))
+        assert np.all(m.qpos[:n + 1] == m.qpos[0])
+    with pytest.raises(ValueError, match="lead_in_keep_s"):
+        PointingEnvCfg(lead_in_keep_s=-0.1).check()

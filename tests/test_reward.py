@@ -51,3 +51,28 @@ def test_compiled_scalars_equal_the_numpy_definitions():
     np.testing.assert_allclose(got, ref, atol=1e-12, rtol=0)
     assert got[0] == 0.0 and got[1] == pytest.approx(math.pi)
     np.testing.assert_allclose([r_pt_of_angle(x) for x in ref], reward_from_angle(ref), atol=1e-12, rtol=0)
+
+
+def test_the_capped_gate_pays_keeping_up_with_the_ramp_and_nothing_for_being_ahead():
+    from pointing_task.rewards import ClipTiming, goal_reward, reward_from_angle
+
+    clip = ClipTiming(raise_start=0.1, hold_start=1.1, hold_end=2.1, rest=3.0)
+    on_target, at_rest = 0.0, math.radians(90.0)  # r_pt 0.632 and (e^0.5 − 1)/e = 0.2387
+    assert reward_from_angle(at_rest) == pytest.approx((math.exp(0.5) - 1) / math.e)
+    # a quarter into the raise the ramp's weight is 0.25: "latch" pays 0.25·r_pt, "cap_latch" min(r_pt, 0.25·R_PT_MAX)
+    t = 0.35
+    assert goal_reward(on_target, t, clip, gate="latch")[0] == pytest.approx(0.25 * R_PT_MAX)
+    assert goal_reward(on_target, t, clip, gate="cap_latch")[0] == pytest.approx(0.25 * R_PT_MAX)
+    assert goal_reward(at_rest, t, clip, gate="latch")[0] == pytest.approx(0.25 * 0.2387, abs=1e-4)
+    assert goal_reward(at_rest, t, clip, gate="cap_latch")[0] == pytest.approx(0.1580, abs=1e-4)  # 0.25·0.632
+    # three quarters in (cap 0.474): an arm already on target earns what one at r_pt 0.474 does
+    t = 0.85
+    keeping_up = math.radians(180.0 * (1.0 - math.log(1.0 + math.e * 0.75 * R_PT_MAX)))
+    assert reward_from_angle(keeping_up) == pytest.approx(0.75 * R_PT_MAX)
+    ahead = goal_reward(on_target, t, clip, gate="cap_latch")[0]
+    assert ahead == pytest.approx(goal_reward(keeping_up, t, clip, gate="cap_latch")[0]) == pytest.approx(0.474, abs=1e-3)
+    assert goal_reward(at_rest, t, clip, gate="cap_latch")[0] == pytest.approx(0.2387, abs=1e-4)  # behind: its own r_pt
+    # before the raise nothing; in the hold r_pt itself; after it the hold's best, as "latch"
+    assert goal_reward(on_target, 0.05, clip, gate="cap_latch")[0] == 0.0
+    assert goal_reward(on_target, 1.5, clip, gate="cap_latch") == pytest.approx((R_PT_MAX, R_PT_MAX))
+    assert goal_reward(at_rest, 2.5, clip, gate="cap_latch", hold_best=0.6)[0] == pytest.approx(0.6)

@@ -3,7 +3,8 @@
 iterations: 1500            # per policy: ~6.1 M samples, ~6-7 min on 2 cores (session 10, docs/learner.md)
 validate_every: 50          # keep the iteration whose gestures point, retract and move smoothly best (experiments/validation.py)
 env:
-  goal_gate: latch         # ours: r_G ramped in over the clip's raise, paid in the hold, then latched at the hold's best (docs/learner.md)
+  goal_gate: cap_latch     # ours, session 12: over the clip's raise r_G = min(r_pt, ramp·R_PT_MAX), paid in the hold, then latched at the hold's best (docs/learner.md)
+  trim_lead_in: true       # session 12: clips (episodes, phase, expert pairs) start 0.1 s before the raise; evaluation shows the stand before it still
   rest_sigma_m: 0.25       # ours: after the hold, reward the wrist back at rest; wide enough to be found from the hold (session 7)
   rest_after_point: true   # ours: that rest reward scaled by how well the hold pointed (docs/learner.md)
   phase_input: true

@@ -2,7 +2,8 @@
 
 ``rollout_motions(policy, env, targets)`` resets one env per target (``reset_to``: the target exactly,
 timing and initial pose from the nearest clip of the task), runs the deterministic policy for the
-episode length and records every keypoint (the model's sites) at the control rate. ``PolicySystem``
+episode length and records every keypoint (the model's sites) at the control rate; with the env's
+``trim_lead_in``, the stand the nearest clip dropped comes first, as the start pose held still. ``PolicySystem``
 loads the checkpoints of a ``pointing train`` run folder (one policy, or one per cluster) and sends
 each target to the policy of its nearest training target's cluster (paper).
 """
@@ -57,8 +58,15 @@ def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None,
         if progress is not None and env.num_envs >= 50 and (t + 1) % max(1, steps // 4) == 0 and t + 1 < steps:
             progress((t + 1) / steps)  # large batches only: small ones take a second
     hands = env.clip_hands
-    return [Motion(keypoints[:limit[i] + 1, i].copy(), tuple(names), env.cfg.control_hz, hand or hands[i],
-                   _full_body_qpos(env, qpos[:limit[i] + 1, i])) for i in range(env.num_envs)]
+    stand = np.rint(env.clip_lead_in_s * env.cfg.control_hz).astype(np.int64)
+
+    def held(x: np.ndarray, i: int) -> np.ndarray:
+        """Env i's frames, after its clip's dropped lead-in shown as the start pose held still."""
+        x = x[:limit[i] + 1, i]
+        return np.concatenate([np.repeat(x[:1], stand[i], axis=0), x]) if stand[i] else x.copy()
+
+    return [Motion(held(keypoints, i), tuple(names), env.cfg.control_hz, hand or hands[i],
+                   _full_body_qpos(env, held(qpos, i))) for i in range(env.num_envs)]
 
 
 def model_checkpoints(run: str | Path) -> list[Path]:
