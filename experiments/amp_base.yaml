@@ -2,7 +2,7 @@
 extends: recipes/amp.yaml   # the shipped recipe: action space, rewards, PPO (docs/learner.md)
 name: amp_base
 clusters: 1
-iterations: 2000            # one policy for every target: more samples than a cluster's (~8.2 M, session 10)
+iterations: 1400            # one policy for every target: more samples than a cluster's (~5.7 M; session 12)
 algorithm:
   amp_cfg:
     discriminator: mlp

@@ -1,6 +1,6 @@
 # The shipped AMP recipe (docs/learner.md, sessions 6, 7 and 10): every AMP experiment extends this file
 # (`extends: recipes/amp.yaml`) and states only what makes it its variant. Not an experiment itself.
-iterations: 1500            # per policy: ~6.1 M samples, ~6-7 min on 2 cores (session 10, docs/learner.md)
+iterations: 1000            # per policy: ~4.1 M samples (session 12: the trimmed recipe learns in fewer; docs/learner.md)
 validate_every: 50          # keep the iteration whose gestures point, retract and move smoothly best (experiments/validation.py)
 env:
   goal_gate: cap_latch     # ours, session 12: over the clip's raise r_G = min(r_pt, ramp·R_PT_MAX), paid in the hold, then latched at the hold's best (docs/learner.md)
