@@ -81,15 +81,16 @@ def cmd_import_bvh(args: argparse.Namespace) -> int:
         return _import_bvh_folder(args)
     if args.target is None or args.targets:
         raise CommandError("import-bvh FILE needs --target X Y Z (--targets CSV is for a folder of takes)")
-    plan = import_plan(args.file, map_path=args.map, up=args.up, scale=args.scale)  # said before the slow part
-    print(f"{args.file}: {plan['frames']} frames at {plan['fps']:g} fps; up {plan['up']}, scale {plan['scale']:g} m "
-          f"per file unit" + (f" ({plan['detected']})" if plan["detected"] else ""))
-    print("joints: " + ", ".join(f"{k}={v}" for k, v in plan["joint_map"].items()))
-    if args.dry_run:
-        return 0
+    def say(plan: dict) -> None:  # printed before the slow part
+        print(f"{args.file}: {plan['frames']} frames at {plan['fps']:g} fps; up {plan['up']}, scale "
+              f"{plan['scale']:g} m per file unit" + (f" ({plan['detected']})" if plan["detected"] else ""))
+        print("joints: " + ", ".join(f"{k}={v}" for k, v in plan["joint_map"].items()), flush=True)
 
+    if args.dry_run:
+        say(import_plan(args.file, map_path=args.map, up=args.up, scale=args.scale))
+        return 0
     clip = retarget_bvh(args.file, target=args.target, hand=args.hand, map_path=args.map, up=args.up,
-                        scale=args.scale, progress=_progress("retargeting frames"))
+                        scale=args.scale, progress=_progress("retargeting frames"), on_plan=say)
     out = Path(args.out) if args.out else Path(Path(args.file).stem + ".npz")
     save_clip(clip, out)
     print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps, {clip.hand} hand, target "

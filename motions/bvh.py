@@ -299,6 +299,10 @@ def import_plan(path: str | os.PathLike, map_path: str | os.PathLike | None = No
     if not path.is_file():
         raise BVHError(f"{path}: no such file")
     bvh, joint_map, _, _, up, scale, detected = _plan(path, map_path, up, scale)
+    return _plan_summary(bvh, joint_map, up, scale, detected)
+
+
+def _plan_summary(bvh, joint_map: dict, up: str, scale: float, detected: str) -> dict:
     return {"joint_map": {k: v[0] + ("/end" if v[1] else "") for k, v in joint_map.items()}, "up": up,
             "scale": scale, "detected": detected, "frames": len(bvh.motion), "fps": 1.0 / bvh.frame_time}
 
@@ -313,6 +317,7 @@ def retarget_bvh(
     iterations_per_frame: int = 20,
     solve_fps: float = 30.0,
     progress: Callable[[int, int], None] | None = None,
+    on_plan: Callable[[dict], None] | None = None,
 ) -> Clip:
     """Import a BVH pointing clip.
 
@@ -329,6 +334,8 @@ def retarget_bvh(
         solve_fps: the rate the body IK runs at, interpolated in between; the arms are solved in
             closed form at every frame (motions.retarget).
         progress: called with (frames done, total) while retargeting.
+        on_plan: called with :func:`import_plan`'s dict once the file is parsed, before the slow
+            part (the file is read once).
     """
     path = Path(path)
     if not path.is_file():
@@ -341,6 +348,8 @@ def retarget_bvh(
     if target.shape != (3,) or not np.isfinite(target).all():
         raise BVHError(f"the target must be 3 finite numbers, got {target.tolist()}")
     bvh, joint_map, points, joints, up, scale, detected = _plan(path, map_path, up, scale)
+    if on_plan is not None:
+        on_plan(_plan_summary(bvh, joint_map, up, scale, detected))
     rotation, origin = _to_our_axes(points, up)
     convert = lambda p: (np.asarray(p) - origin) @ rotation.T * scale  # noqa: E731
     points = {k: convert(v) for k, v in points.items()}

@@ -115,3 +115,19 @@ def test_motive_naming_is_recognised(tmp_path):
 def test_a_bad_scale_is_refused(scale):
     with pytest.raises(BVHError, match="--scale"):
         retarget_bvh(FIXTURE, target=[-18, 138, 200], scale=scale)
+
+
+def test_the_plan_is_told_before_retargeting_and_the_file_is_read_once(monkeypatch):
+    import motions.bvh as bvh_module
+    from motions.bvh import import_plan
+
+    calls, told = [], []
+    real = bvh_module._plan
+    monkeypatch.setattr(bvh_module, "_plan", lambda *a, **k: calls.append(a) or real(*a, **k))
+    progress_before_plan = []
+    clip = retarget_bvh(FIXTURE, target=[-18, 138, 200], on_plan=told.append,
+                        progress=lambda done, total: progress_before_plan.append(not told))
+    assert len(calls) == 1 and len(told) == 1 and not any(progress_before_plan)
+    monkeypatch.setattr(bvh_module, "_plan", real)
+    assert told[0] == import_plan(FIXTURE)  # what the dry run says
+    assert told[0]["frames"] == clip.num_frames and told[0]["up"] == clip.params["up"]
