@@ -118,6 +118,15 @@ class PointingEnvCfg:
     Retraction is paid only after a point, so staying at rest is no shortcut (with it unscaled some
     clusters never learned to raise; scaled by best r_pt / R_PT_MAX alone, as until session 6, an arm
     that never rose still earned ~27 % of it: docs/learner.md)."""
+    rest_progress: bool = False
+    """With ``rest_sigma_m`` > 0: after the hold, pay the share of the way back instead of the
+    Gaussian, capped by the ramp: R_PT_MAX·gain·min(1 − d/d₀, w), d₀ the clip wrist's distance from
+    its rest when the clip's hold ends, w the rest weight (0 at the hold's end to 1 when the clip is
+    back at rest), gain ``rest_after_point``'s. An arm that keeps up with the clip's way back earns
+    all of it, one ahead of it nothing more, one behind it loses in proportion. Ours (session 12):
+    with the Gaussian (σ 0.25 m) the pull from a raised arm ~0.8 m away is flat, and the policies
+    held the arm up through most of the retraction and then dropped it at 2–3 m/s, where the clips
+    come back over 1.4 s at 1.3–1.5 m/s."""
     rest_before_raise: bool = False
     """With ``rest_sigma_m`` > 0, also pay the rest reward (unscaled) before the clip's raise starts, so
     that the arm waits at rest through the clip's lead-in as the clip's does. Ours: with r_G ramped in

@@ -143,6 +143,10 @@ class PointingVecEnv(VecEnv):
         self._rest_end = np.ascontiguousarray(bounds[:, 3] / fps)
         self._rest_wrist = np.array([c.keypoints[0, list(c.keypoint_names).index(f"{c.hand}_wrist")]
                                      for c in self.library.clips], dtype=np.float64)
+        # how far the clip's wrist is from its rest when its hold ends (rest_progress: the way back), ≥ 5 cm
+        self._retract_from = np.array([max(0.05, float(np.linalg.norm(
+            c.keypoints[c.phase_bounds[2], list(c.keypoint_names).index(f"{c.hand}_wrist")] - rest)))
+            for c, rest in zip(self.library.clips, self._rest_wrist)])
         self._clip_right = np.array([h == "right" for h in self.library.hands])
         self._hand_sign = np.where(self._clip_right, 1.0, -1.0)
         return train
@@ -380,7 +384,7 @@ class PointingVecEnv(VecEnv):
             self._site_xpos, self._qpos, self._qvel, self._batch.warning, _BAD_WARNINGS, self._targets, self._clip, self._clip_right,
             self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
             self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.rest_after_point,
-            cfg.rest_before_raise, cfg.lead_in_sigma_m, self._hold_best,
+            cfg.rest_before_raise, cfg.rest_progress, self._retract_from, cfg.lead_in_sigma_m, self._hold_best,
             self._start_r_pt, math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
         blown = o["blown"]

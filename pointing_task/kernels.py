@@ -78,7 +78,8 @@ def squared_distance(p, q) -> float:
 @numba.njit(cache=True)
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
-                  rest_after_point, rest_before_raise, lead_in_sigma, hold_best, start_r_pt, aim_sigma, max_speed, free_root,
+                  rest_after_point, rest_before_raise, rest_progress, retract_from, lead_in_sigma, hold_best, start_r_pt,
+                  aim_sigma, max_speed, free_root,
                   fall_height, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -120,17 +121,22 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
         if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:
             hold_best[i] = max(hold_best[i], r_pt)
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
-            rw = rest_weight(time[i], hold_end[c], rest_end[c])
-            early = rest_before_raise and time[i] < raise_start[c]  # still at rest until the clip raises
+            ramp = rest_weight(time[i], hold_end[c], rest_end[c])
+            gain = 1.0
             if rest_after_point:  # only as much as the hold pointed better than the start pose did:
                 # never raising (hold_best = the rest pose's r_pt, ~0.17) earns none of it
                 gain = (hold_best[i] - start_r_pt[i]) / max(R_PT_MAX - start_r_pt[i], 1e-6)
-                rw *= min(max(gain, 0.0), 1.0)
-            if early:
-                rw = 1.0
-            if rw > 0.0:
+                gain = min(max(gain, 0.0), 1.0)
+            early = rest_before_raise and time[i] < raise_start[c]  # still at rest until the clip raises
+            if early or ramp * gain > 0.0:
                 d2 = squared_distance(site_xpos[i, w], rest_wrist[c])
-                goal[i] += rw * R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
+                if early:
+                    goal[i] += R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
+                elif rest_progress:  # the share of the way back, capped by the ramp: keeping up is all it pays
+                    back = max(0.0, 1.0 - math.sqrt(d2) / retract_from[c])
+                    goal[i] += gain * R_PT_MAX * min(back, ramp)
+                else:
+                    goal[i] += ramp * gain * R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
         if lead_in_sigma > 0.0 and not blown[i] and time[i] < raise_start[c]:  # wait at rest for the raise
             d2 = squared_distance(site_xpos[i, w], rest_wrist[c])
             goal[i] -= R_PT_MAX * (1.0 - math.exp(-d2 / (lead_in_sigma * lead_in_sigma)))

@@ -45,7 +45,8 @@ def goal_weight(gate: str, t: float, clip: ClipTiming) -> float:
 
 def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "none", hold_best: float = 0.0,
                 start_r_pt: float = 0.0, wrist_to_rest_m: float = 0.0, rest_sigma_m: float = 0.0,
-                rest_after_point: bool = False, rest_before_raise: bool = False, lead_in_sigma_m: float = 0.0,
+                rest_after_point: bool = False, rest_before_raise: bool = False, rest_progress: bool = False,
+                retract_from_m: float = 1.0, lead_in_sigma_m: float = 0.0,
                 aim_sigma_deg: float = 0.0,
                 action_rate: float = 0.0, action_rate_weight: float = 0.0) -> tuple[float, float]:
     """r_G of one step, and the hold's best r_pt after it (``pointing_task.config.PointingEnvCfg``).
@@ -54,9 +55,9 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         angle_rad: ∠(wrist→target, elbow→wrist) of the clip's hand after the step.
         t: the clip time after the step, seconds.
         clip: the reference clip's phase times.
-        gate, rest_sigma_m, rest_after_point, rest_before_raise, lead_in_sigma_m, aim_sigma_deg,
-            action_rate_weight: the
-            env config's fields of those names.
+        gate, rest_sigma_m, rest_after_point, rest_before_raise, rest_progress, lead_in_sigma_m,
+            aim_sigma_deg, action_rate_weight: the env config's fields of those names.
+        retract_from_m: ``rest_progress``'s d₀, the clip wrist's distance from its rest at the hold's end.
         hold_best: the best r_pt of this episode's hold before the step.
         start_r_pt: r_pt of the episode's start pose.
         wrist_to_rest_m: the clip hand's wrist distance to where the clip's wrist rests (its first frame).
@@ -74,15 +75,18 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         hold_best = max(hold_best, r_pt)
     if rest_sigma_m > 0:
         if t <= clip.hold_end:
-            rest_w = 0.0
+            ramp = 0.0
         else:  # from 0 at the hold's end to 1 when the clip's hand is back at rest
-            rest_w = 1.0 if t >= clip.rest else (t - clip.hold_end) / (clip.rest - clip.hold_end)
+            ramp = 1.0 if t >= clip.rest else (t - clip.hold_end) / (clip.rest - clip.hold_end)
+        gain = 1.0
         if rest_after_point:  # as much as the hold pointed better than the start pose did
-            gain = (hold_best - start_r_pt) / max(R_PT_MAX - start_r_pt, 1e-6)
-            rest_w *= min(max(gain, 0.0), 1.0)
+            gain = min(max((hold_best - start_r_pt) / max(R_PT_MAX - start_r_pt, 1e-6), 0.0), 1.0)
         if rest_before_raise and t < clip.raise_start:
-            rest_w = 1.0
-        goal += rest_w * R_PT_MAX * math.exp(-(wrist_to_rest_m / rest_sigma_m) ** 2)
+            goal += R_PT_MAX * math.exp(-(wrist_to_rest_m / rest_sigma_m) ** 2)
+        elif rest_progress:  # the share of the way back, capped by the ramp
+            goal += gain * R_PT_MAX * min(max(0.0, 1.0 - wrist_to_rest_m / retract_from_m), ramp)
+        else:
+            goal += ramp * gain * R_PT_MAX * math.exp(-(wrist_to_rest_m / rest_sigma_m) ** 2)
     if lead_in_sigma_m > 0 and t < clip.raise_start:  # waiting at rest for the clip's raise costs nothing
         goal -= R_PT_MAX * (1.0 - math.exp(-(wrist_to_rest_m / lead_in_sigma_m) ** 2))
     return goal - action_rate_weight * action_rate, hold_best

@@ -471,11 +471,14 @@ REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards
     dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, action_rate_weight=0.05,
          action_offset="rest", trim_lead_in=True, random_start_fraction=0.5),
     dict(goal_gate="hold_latch", rest_sigma_m=0.25, rest_after_point=True, random_start_fraction=0.3),
+    dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, trim_lead_in=True,
+         random_start_fraction=0.7),
 ]
 
 
 @pytest.mark.parametrize("options", REFERENCE_CONFIGS,
-                         ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "cap_latch_trimmed", "hold_latch"])
+                         ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "cap_latch_trimmed", "hold_latch",
+                              "rest_progress"])
 def test_kernel_reward_equals_the_plain_python_reference(options):
     from motions.reward import pointing_angle
     from pointing_task.rewards import ClipTiming, goal_reward
@@ -501,7 +504,8 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
                 angle, float(env._time[i]), timing, gate=cfg.goal_gate, hold_best=float(hold_best_before[i]),
                 start_r_pt=float(start_r[i]), wrist_to_rest_m=float(np.linalg.norm(wrists[i] - env._rest_wrist[c])),
                 rest_sigma_m=cfg.rest_sigma_m, rest_after_point=cfg.rest_after_point,
-                rest_before_raise=cfg.rest_before_raise, lead_in_sigma_m=cfg.lead_in_sigma_m,
+                rest_before_raise=cfg.rest_before_raise, rest_progress=cfg.rest_progress,
+                retract_from_m=float(env._retract_from[c]), lead_in_sigma_m=cfg.lead_in_sigma_m,
                 aim_sigma_deg=cfg.aim_sigma_deg,
                 action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight)
             assert float(r[i]) == pytest.approx(expected, abs=1e-5)

@@ -76,3 +76,27 @@ def test_the_capped_gate_pays_keeping_up_with_the_ramp_and_nothing_for_being_ahe
     assert goal_reward(on_target, 0.05, clip, gate="cap_latch")[0] == 0.0
     assert goal_reward(on_target, 1.5, clip, gate="cap_latch") == pytest.approx((R_PT_MAX, R_PT_MAX))
     assert goal_reward(at_rest, 2.5, clip, gate="cap_latch", hold_best=0.6)[0] == pytest.approx(0.6)
+
+
+def test_the_way_back_pays_its_share_capped_by_the_ramp():
+    from pointing_task.rewards import ClipTiming, goal_reward
+
+    clip = ClipTiming(raise_start=0.1, hold_start=1.1, hold_end=2.1, rest=3.1)  # 1 s back to rest
+    kw = dict(gate="latch", hold_best=0.5, rest_sigma_m=0.25, rest_progress=True, retract_from_m=0.8)
+    angle = math.radians(60.0)  # the pose no longer matters after the hold (latched at 0.5)
+    # 0.3 s after the hold the ramp is 0.3: an arm 0.4 m from rest is half-way back (0.5 > 0.3) → 0.3·R_PT_MAX
+    r, _ = goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.4, **kw)
+    assert r == pytest.approx(0.5 + 0.3 * R_PT_MAX)
+    # behind: still 0.7 m away (1/8 of the way) → 0.125·R_PT_MAX; at rest it earns the ramp, not more
+    assert goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.7, **kw)[0] == pytest.approx(0.5 + 0.125 * R_PT_MAX)
+    assert goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.0, **kw)[0] == pytest.approx(0.5 + 0.3 * R_PT_MAX)
+    # farther than where the clip's hold ended: nothing; after the clip is back, all of it at rest
+    assert goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.9, **kw)[0] == pytest.approx(0.5)
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.0, **kw)[0] == pytest.approx(0.5 + R_PT_MAX)
+    # rest_after_point's gain scales it: a hold no better than the start pose earns none of it
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.0, rest_after_point=True, start_r_pt=0.5,
+                       **kw)[0] == pytest.approx(0.5)
+    # without rest_progress: the Gaussian, weighted by the ramp (0.3·R_PT_MAX·e^(−(0.4/0.25)²))
+    plain = {**kw, "rest_progress": False}
+    assert goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.4, **plain)[0] == pytest.approx(
+        0.5 + 0.3 * R_PT_MAX * math.exp(-(0.4 / 0.25) ** 2))
