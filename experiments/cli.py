@@ -335,18 +335,23 @@ def cmd_ship(args: argparse.Namespace) -> None:
 
 def cmd_main(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
-    from experiments.kinds import experiment_path, train_or_load
+    from experiments.kinds import experiment_path, train_or_load, train_pooled
     from pointing_task.evaluation.report import build_report
     from pointing_task.evaluation.run import evaluate, print_progress
 
     if args.workers < 1 or args.seeds < 1:
         raise CommandError(f"--workers and --seeds must be at least 1, got {args.workers} and {args.seeds}")
     runs = {}
-    for given in args.experiments:  # a name in experiments/ (discovered) or a path to a YAML
-        exp = load_experiment(experiment_path(given))
+    exps = [load_experiment(experiment_path(given)) for given in args.experiments]  # names or YAML paths
+    # --train with several workers: all experiments' AMP policies in one pool (no idle worker between them)
+    pooled = set(train_pooled(exps, args.out, args.workers, args.seeds)) if args.train and args.workers > 1 else set()
+    for exp in exps:
         if args.seeds > 1 and exp["model"] != "amp":
             print(f"{exp['name']}: one seed (--seeds applies to AMP experiments)", file=sys.stderr, flush=True)
-        folder, trained = train_or_load(exp, args.out, train=args.train, workers=args.workers, seeds=args.seeds)
+        if exp["name"] in pooled:
+            folder, trained = Path(args.out) / exp["name"], True
+        else:
+            folder, trained = train_or_load(exp, args.out, train=args.train, workers=args.workers, seeds=args.seeds)
         print(f"{exp['name']}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
         runs[exp["name"]] = folder
     systems = ["gt_nn", "ik", *runs]

@@ -119,34 +119,47 @@ def run_jobs(exp: dict, jobs: list[Job], workers: int, ray_address: str | None =
              device: str = "cpu") -> tuple[dict[str, dict], dict[str, str]]:
     """Run the jobs, ``workers`` at a time; ({job name: facts}, {job name: error}) once all are done
     (``device``: every job's learner, ``"cpu"`` or ``"cuda"``)."""
+    return run_pooled([(exp, job, resume) for job in jobs], workers, ray_address, report, device,
+                      label=lambda exp, job: job.name)
+
+
+def run_pooled(work: list[tuple[dict, Job, bool]], workers: int, ray_address: str | None = None,
+               report: Callable[[str], None] | None = None, device: str = "cpu",
+               label: Callable[[dict, Job], str] | None = None) -> tuple[dict[str, dict], dict[str, str]]:
+    """Run (experiment, job, resume) items of one or several experiments in one pool, ``workers`` at a
+    time, in the order given (``pointing main --train`` gives the longest first, so that no worker
+    idles behind one experiment's last job); results keyed by ``label`` (default
+    ``<experiment>/<job name>``)."""
     if workers < 1:
         raise ExperimentError(f"--workers must be at least 1, got {workers}")
     report = report or (lambda line: print(line, file=sys.stderr, flush=True))
+    label = label or (lambda exp, job: f"{exp['name']}/{job.name}")
     threads = threads_per_worker(workers)
     results: dict[str, dict] = {}
     failures: dict[str, str] = {}
 
-    def done(job: Job, outcome: tuple[dict | None, str | None]) -> None:
+    def done(name: str, outcome: tuple[dict | None, str | None]) -> None:
         facts, error = outcome
         if error is None:
-            results[job.name] = facts
+            results[name] = facts
         else:
-            failures[job.name] = error
-        report(f"jobs {len(results) + len(failures)}/{len(jobs)} done ({job.name}: "
+            failures[name] = error
+        report(f"jobs {len(results) + len(failures)}/{len(work)} done ({name}: "
                + ("kept iteration {}".format(facts["kept_iteration"]) if error is None
                   else "FAILED, " + error.splitlines()[0]) + ")")
 
     if ray_address is not None:
-        _run_on_ray(exp, jobs, threads, resume, ray_address, done, device)
+        _run_on_ray(work, threads, ray_address, done, device, label)
     elif workers == 1:
-        for job in jobs:
-            done(job, _job_or_error(exp, job, threads, resume, device))
+        for exp, job, resume in work:
+            done(label(exp, job), _job_or_error(exp, job, threads, resume, device))
     else:
         import concurrent.futures
         import multiprocessing
 
         with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(_job_or_error, exp, job, threads, resume, device): job for job in jobs}
+            futures = {pool.submit(_job_or_error, exp, job, threads, resume, device): label(exp, job)
+                       for exp, job, resume in work}
             for future in concurrent.futures.as_completed(futures):
                 try:
                     outcome = future.result()
@@ -156,8 +169,8 @@ def run_jobs(exp: dict, jobs: list[Job], workers: int, ray_address: str | None =
     return results, failures
 
 
-def _run_on_ray(exp: dict, jobs: list[Job], threads: int, resume: bool, address: str,
-                done: Callable[[Job, tuple], None], device: str = "cpu") -> None:
+def _run_on_ray(work: list[tuple[dict, Job, bool]], threads: int, address: str,
+                done: Callable[[str, tuple], None], device: str, label: Callable[[dict, Job], str]) -> None:
     """Each job a Ray task with ``threads`` CPUs; ``address`` is ``auto``, ``local`` (start one on this
     machine) or a cluster's ``ray://host:port`` / ``host:port``."""
     try:
@@ -169,12 +182,12 @@ def _run_on_ray(exp: dict, jobs: list[Job], threads: int, resume: bool, address:
                  runtime_env={"env_vars": {"OMP_NUM_THREADS": str(threads), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}})
     gpus = {"num_gpus": 1} if device == "cuda" else {}
     remote = ray.remote(num_cpus=threads, max_retries=0, **gpus)(_job_or_error)
-    refs = {remote.remote(exp, job, threads, resume, device): job for job in jobs}
+    refs = {remote.remote(exp, job, threads, resume, device): label(exp, job) for exp, job, resume in work}
     while refs:
         ready, _ = ray.wait(list(refs), num_returns=1)
-        job = refs.pop(ready[0])
+        name = refs.pop(ready[0])
         try:
             outcome = ray.get(ready[0])
         except Exception as e:  # noqa: BLE001  (the task's worker died)
             outcome = (None, f"{type(e).__name__}: the Ray task died ({e})")
-        done(job, outcome)
+        done(name, outcome)

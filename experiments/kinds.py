@@ -188,6 +188,38 @@ def _fan_out(exp: dict, out: str | os.PathLike, seeds: int, workers: int, only_p
     return jobs, results
 
 
+def train_pooled(exps: list[dict], out: str | os.PathLike, workers: int, seeds: int = 1,
+                 device: str = "cpu") -> list[str]:
+    """``pointing main --train --workers W``: every (policy × seed) job of every AMP experiment in
+    ``exps`` in one pool of W workers, the longest (most iterations) first, so that no worker waits
+    behind one experiment's last policy (a one-policy variant alone would leave W − 1 workers idle).
+    An interrupted run of the same experiment continues from its checkpoints. The names of the
+    experiments trained; a failed job is an :class:`ExperimentError` naming each."""
+    from experiments.fanout import pending, plan_jobs, run_pooled
+
+    work = []
+    for exp in exps:
+        kind = experiment_kind(exp)
+        if kind.model != "amp":
+            continue
+        jobs = plan_jobs(exp, out, seeds)
+        if seeds == 1 and kind.interrupted(Path(out) / exp["name"], exp):
+            print(f"{exp['name']}: resuming the interrupted run in {Path(out) / exp['name']}", file=sys.stderr,
+                  flush=True)
+            work += [(exp, job, True) for job in pending(jobs, exp)]
+        else:
+            work += [(exp, job, False) for job in jobs]
+    work.sort(key=lambda item: -int(item[0]["iterations"]))  # stable: each experiment's policies in order
+    if work:
+        print(f"{len(work)} AMP job(s) of {len({e['name'] for e, _, _ in work})} experiment(s) on {workers} "
+              f"local worker(s)", file=sys.stderr, flush=True)
+        _, failures = run_pooled(work, workers, device=device)
+        if failures:
+            raise ExperimentError(f"{len(failures)} of {len(work)} jobs failed: " +
+                                  "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
+    return [exp["name"] for exp in exps if experiment_kind(exp).model == "amp"]
+
+
 def _train_or_load_seeds(exp: dict, out: str | os.PathLike, train: bool, workers: int, seeds: int) -> tuple[Path, bool]:
     """:func:`train_or_load` of an AMP experiment with several seeds: the jobs of ``out/<name>/seed<k>/``
     that are not finished (all of them with ``train``) run, checkpointed ones resumed."""

@@ -334,3 +334,16 @@ def test_compact_curves_keep_every_value_of_a_rarely_logged_scalar(tmp_path):
     short.mkdir()
     table.iloc[:150].to_csv(short / CURVES, index=False)
     assert len(read_curves(short, every=5)) == 150  # a short table is kept whole
+
+
+def test_report_tables_drop_constant_columns_but_not_all():
+    """A column the same in every row is left out; rows alike in every column (two systems trained the
+    same way) keep their columns, instead of a table of names only (it divided by zero)."""
+    from pointing_task.evaluation.report import _drop_constant_columns
+
+    header = ["system", "a", "b", "c"]
+    assert _drop_constant_columns(header, [["x", "1", "2", "3"], ["y", "1", "5", "3"]]) == \
+        (["system", "b"], [["x", "2"], ["y", "5"]])
+    same = [["x", "1", "2", "3"], ["y", "1", "2", "3"]]
+    assert _drop_constant_columns(header, same) == (header, same)
+    assert _drop_constant_columns(header, same[:1]) == (header, same[:1])

@@ -119,3 +119,48 @@ def test_device_cpu_is_the_learner_on_the_cpu(tmp_path):
     assert r.returncode == 0, r.stderr
     policy = torch.load(tmp_path / "runs" / "smoke" / "Pointing-All-v0" / "policy.pt", weights_only=False)
     assert all(v.device.type == "cpu" for v in policy["actor_state_dict"].values())
+
+
+def test_main_pools_every_experiments_jobs_longest_first(tmp_path, monkeypatch):
+    """``pointing main --train --workers W`` gives all AMP experiments' jobs to one pool, the ones with
+    most iterations first (a one-policy variant must not leave the other workers idle); MoGlow is not
+    pooled, and an interrupted run continues only its unfinished jobs."""
+    import experiments.fanout as fanout
+    from experiments.kinds import train_pooled
+
+    seen = {}
+
+    def fake_pool(work, workers, device="cpu"):
+        seen["work"], seen["workers"] = work, workers
+        return {}, {}
+
+    monkeypatch.setattr(fanout, "run_pooled", fake_pool)
+    smoke = load_experiment(SMOKE)
+    pfnn3 = load_experiment(ROOT / "experiments" / "amp_pfnn_3.yaml")
+    base = load_experiment(ROOT / "experiments" / "amp_base.yaml")
+    moglow = load_experiment(ROOT / "experiments" / "moglow.yaml")
+    names = train_pooled([smoke, pfnn3, moglow, base], tmp_path, workers=2)
+    assert names == ["smoke", "amp_pfnn_3", "amp_base"] and seen["workers"] == 2
+    order = [(e["name"], j.task) for e, j, _ in seen["work"]]
+    assert pfnn3["iterations"] < base["iterations"]  # the recipe: 1400 for one policy, 1000 per cluster
+    assert order == [("amp_base", base_task) for base_task in [j.task for j in plan_jobs(base, tmp_path, 1)]] + \
+        [("amp_pfnn_3", j.task) for j in plan_jobs(pfnn3, tmp_path, 1)] + [("smoke", "Pointing-All-v0")]
+    assert not any(resume for _, _, resume in seen["work"])
+    assert seen["work"][1][1].run == tmp_path / "amp_pfnn_3" / "Pointing-K3-Cluster0-v0"
+
+
+def test_main_train_two_experiments_on_two_workers(tmp_path):
+    """The pooled path end to end: two tiny experiments, one job each, side by side, both evaluated."""
+    for name in ("tiny_a", "tiny_b"):
+        raw = yaml.safe_load(SMOKE.read_text())
+        raw["name"] = name
+        (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(raw))
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "main", "--train", "--workers", "2", "--experiments",
+                        "tiny_a.yaml", "tiny_b.yaml", "--out", "runs", "--grid-per-axis", "3",
+                        "--referential-targets", "4", "--observers", "2"],
+                       capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "2 AMP job(s) of 2 experiment(s) on 2 local worker(s)" in r.stderr and "jobs 2/2 done" in r.stderr
+    assert "tiny_a: trained into runs/tiny_a" in r.stdout and "tiny_b: trained into runs/tiny_b" in r.stdout
+    metrics = json.loads((tmp_path / "runs" / "eval" / "metrics.json").read_text())
+    assert {"tiny_a", "tiny_b"} <= set(metrics["systems"])

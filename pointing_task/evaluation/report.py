@@ -35,10 +35,13 @@ class ReportError(ValueError):
 
 
 def _drop_constant_columns(header: list[str], rows: list[list[str]]) -> tuple[list[str], list[list[str]]]:
-    """Without the columns (but the first) whose value is the same in every row: they say nothing."""
+    """Without the columns (but the first) whose value is the same in every row: they say nothing.
+    Rows that are the same in every column (two systems trained alike) keep them all."""
     if len(rows) < 2:
         return header, rows
     keep = [0] + [j for j in range(1, len(header)) if len({r[j] for r in rows}) > 1]
+    if len(keep) == 1:
+        return header, rows
     return [header[j] for j in keep], [[r[j] for j in keep] for r in rows]
 
 
