@@ -2,18 +2,21 @@ experiment:
   name: amp_pfnn_3
   clusters: 3
   num_envs: 256
-  iterations: 1500
+  iterations: 1000
   seed: 0
   env:
-    goal_gate: latch
+    goal_gate: cap_latch
+    trim_lead_in: true
     rest_sigma_m: 0.25
     rest_after_point: true
+    rest_progress: true
     phase_input: true
     action_offset: rest
     action_scale: 1.5
     action_rate_weight: 0.05
     random_start_fraction: 0.5
     mirror_left: true
+    nthread: 1
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -47,7 +50,8 @@ experiment:
     - 128
     activation: elu
     obs_normalization: true
-  update_threads: 2
+  update_threads: 1
+  lr_final_fraction: 1.0
   validate_every: 50
   validation_targets: 64
   model: amp
@@ -93,7 +97,7 @@ train_cfg:
   run_name: amp_pfnn_3
 env_cfg:
   embodiment: upper_body
-  dataset: /tmp/wtM2/motions/synthetic
+  dataset: /tmp/s13/wt/motions/synthetic
   num_clusters: 3
   cluster: 0
   control_hz: 30.0
@@ -102,10 +106,14 @@ env_cfg:
   hand_input: true
   mirror_left: true
   aim_input: true
-  goal_gate: latch
+  goal_gate: cap_latch
   rest_sigma_m: 0.25
   rest_after_point: true
+  rest_progress: true
   rest_before_raise: false
+  trim_lead_in: true
+  lead_in_keep_s: 0.1
+  lead_in_sigma_m: 0.0
   aim_sigma_deg: 0.0
   episode_margin_s: 0.5
   random_start_fraction: 0.5
@@ -115,6 +123,6 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.05
-  nthread: 0
+  nthread: 1
   seed: 0
   device: cpu

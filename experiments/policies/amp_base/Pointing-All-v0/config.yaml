@@ -2,12 +2,14 @@ experiment:
   name: amp_base
   clusters: 1
   num_envs: 256
-  iterations: 2000
-  seed: 1
+  iterations: 1400
+  seed: 0
   env:
-    goal_gate: latch
+    goal_gate: cap_latch
+    trim_lead_in: true
     rest_sigma_m: 0.25
     rest_after_point: true
+    rest_progress: true
     phase_input: true
     action_offset: rest
     action_scale: 1.5
@@ -49,6 +51,7 @@ experiment:
     activation: elu
     obs_normalization: true
   update_threads: 1
+  lr_final_fraction: 1.0
   validate_every: 50
   validation_targets: 64
   model: amp
@@ -94,7 +97,7 @@ train_cfg:
   run_name: amp_base
 env_cfg:
   embodiment: upper_body
-  dataset: /tmp/wt11/motions/synthetic
+  dataset: /tmp/s13/wt/motions/synthetic
   num_clusters: natural
   cluster: null
   control_hz: 30.0
@@ -103,10 +106,13 @@ env_cfg:
   hand_input: true
   mirror_left: true
   aim_input: true
-  goal_gate: latch
+  goal_gate: cap_latch
   rest_sigma_m: 0.25
   rest_after_point: true
+  rest_progress: true
   rest_before_raise: false
+  trim_lead_in: true
+  lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
   aim_sigma_deg: 0.0
   episode_margin_s: 0.5
@@ -118,5 +124,5 @@ env_cfg:
   action_scale: 1.5
   action_rate_weight: 0.05
   nthread: 1
-  seed: 1
+  seed: 0
   device: cpu
