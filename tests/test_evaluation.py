@@ -347,3 +347,11 @@ def test_report_tables_drop_constant_columns_but_not_all():
     same = [["x", "1", "2", "3"], ["y", "1", "2", "3"]]
     assert _drop_constant_columns(header, same) == (header, same)
     assert _drop_constant_columns(header, same[:1]) == (header, same[:1])
+
+
+def test_report_table_columns_are_as_wide_as_their_text():
+    from pointing_task.evaluation.report import _column_widths
+
+    w = _column_widths(["system", "D acc"], [["a", "0.66–0.74 / 0.92–0.96"], ["bb", "x"]])
+    # widest texts 6 and 21 characters, plus 2 each: 8 / 31 and 23 / 31
+    assert w == [8 / 31, 23 / 31]

@@ -45,6 +45,13 @@ def _drop_constant_columns(header: list[str], rows: list[list[str]]) -> tuple[li
     return [header[j] for j in keep], [[r[j] for j in keep] for r in rows]
 
 
+def _column_widths(header: list[str], rows: list[list[str]]) -> list[float]:
+    """Each column's share of the table's width, from its widest text (header or cell) plus a margin,
+    so that a long cell (a range such as "0.66–0.74 / 0.92–0.96") does not run into its neighbour."""
+    chars = [max(len(str(c)) for c in [h, *(r[j] for r in rows)]) + 2 for j, h in enumerate(header)]
+    return [c / sum(chars) for c in chars]
+
+
 def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note: str = "",
                 drop_constant: bool = True) -> None:
     if drop_constant:
@@ -552,7 +559,7 @@ def _tables_page(pdf, title: str, tables: list[tuple[str, list[str], list[list[s
         height = 0.021 * (len(rows) + 1)
         ax = fig.add_axes([0.04, y - 0.012 - height, 0.92, height])
         ax.axis("off")
-        widths = [0.22] + [0.78 / (len(header) - 1)] * (len(header) - 1)
+        widths = _column_widths(header, rows)
         table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths,
                          bbox=[0, 0, 1, 1])
         table.auto_set_font_size(False)
