@@ -182,10 +182,15 @@ def _fan_out(exp: dict, out: str | os.PathLike, seeds: int, workers: int, only_p
     if not todo:
         return jobs, {}
     results, failures = run_jobs(exp, todo, workers, resume=only_pending, device=device)
-    if failures:
-        raise ExperimentError(f"{exp['name']}: {len(failures)} of {len(todo)} jobs failed: " +
-                              "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
+    _raise_failures(f"{exp['name']}: ", failures, len(todo))
     return jobs, results
+
+
+def _raise_failures(prefix: str, failures: dict[str, str], total: int) -> None:
+    """An :class:`ExperimentError` naming each failed job with its error's first line, if any failed."""
+    if failures:
+        raise ExperimentError(f"{prefix}{len(failures)} of {total} jobs failed: " +
+                              "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
 
 
 def train_pooled(exps: list[dict], out: str | os.PathLike, workers: int, seeds: int = 1,
@@ -197,11 +202,10 @@ def train_pooled(exps: list[dict], out: str | os.PathLike, workers: int, seeds: 
     experiments trained; a failed job is an :class:`ExperimentError` naming each."""
     from experiments.fanout import pending, plan_jobs, run_pooled
 
+    amp = [exp for exp in exps if experiment_kind(exp).model == "amp"]
     work = []
-    for exp in exps:
+    for exp in amp:
         kind = experiment_kind(exp)
-        if kind.model != "amp":
-            continue
         jobs = plan_jobs(exp, out, seeds)
         if seeds == 1 and kind.interrupted(Path(out) / exp["name"], exp):
             print(f"{exp['name']}: resuming the interrupted run in {Path(out) / exp['name']}", file=sys.stderr,
@@ -214,10 +218,8 @@ def train_pooled(exps: list[dict], out: str | os.PathLike, workers: int, seeds: 
         print(f"{len(work)} AMP job(s) of {len({e['name'] for e, _, _ in work})} experiment(s) on {workers} "
               f"local worker(s)", file=sys.stderr, flush=True)
         _, failures = run_pooled(work, workers, device=device)
-        if failures:
-            raise ExperimentError(f"{len(failures)} of {len(work)} jobs failed: " +
-                                  "; ".join(f"{name}: {error.splitlines()[0]}" for name, error in failures.items()))
-    return [exp["name"] for exp in exps if experiment_kind(exp).model == "amp"]
+        _raise_failures("", failures, len(work))
+    return [exp["name"] for exp in amp]
 
 
 def _train_or_load_seeds(exp: dict, out: str | os.PathLike, train: bool, workers: int, seeds: int) -> tuple[Path, bool]:

@@ -124,7 +124,7 @@ def test_device_cpu_is_the_learner_on_the_cpu(tmp_path):
 def test_main_pools_every_experiments_jobs_longest_first(tmp_path, monkeypatch):
     """``pointing main --train --workers W`` gives all AMP experiments' jobs to one pool, the ones with
     most iterations first (a one-policy variant must not leave the other workers idle); MoGlow is not
-    pooled, and an interrupted run continues only its unfinished jobs."""
+    pooled, and with nothing trained yet no job resumes."""
     import experiments.fanout as fanout
     from experiments.kinds import train_pooled
 
