@@ -118,6 +118,14 @@ class PointingEnvCfg:
     Retraction is paid only after a point, so staying at rest is no shortcut (with it unscaled some
     clusters never learned to raise; scaled by best r_pt / R_PT_MAX alone, as until session 6, an arm
     that never rose still earned ~27 % of it: docs/learner.md)."""
+    rest_after_raise: bool = False
+    """Instead of ``rest_after_point``'s gain, scale the rest reward by how far this episode's hold took
+    the pointing wrist from its rest: min(1, farthest distance in the hold / (``kernels.RAISE_SHARE`` · d₀)),
+    d₀ the clip wrist's distance from its rest when the clip's hold ends (``rest_progress``'s). Never
+    raising earns none of it; an arm raised at least half the clip's way earns all of it, however well
+    it pointed. Ours (session 14): with ``rest_after_point``'s gain, a target that the arm at rest already
+    points at fairly well (low, to the side) pays half the rest reward or less, and the one-policy
+    variants left 14 % of the grid's wrists 10–13 cm short of rest (docs/learner.md)."""
     rest_progress: bool = False
     """With ``rest_sigma_m`` > 0: after the hold, pay the share of the way back instead of the
     Gaussian, capped by the ramp: R_PT_MAX·gain·min(1 − d/d₀, w), d₀ the clip wrist's distance from
@@ -127,6 +135,12 @@ class PointingEnvCfg:
     with the Gaussian (σ 0.25 m) the pull from a raised arm ~0.8 m away is flat, and the policies
     held the arm up through most of the retraction and then dropped it at 2–3 m/s, where the clips
     come back over 1.4 s at 1.3–1.5 m/s."""
+    rest_settle_sigma_m: float = 0.0
+    """> 0, with ``rest_progress``: once the clip's hand is back at rest, pay R_PT_MAX·gain·exp(−(d/σ)²)
+    instead of the share of the way back, so that the last centimetres count. Ours (session 14): with
+    the share alone, a wrist 12 cm from rest (of a way back of ~0.8 m) still earned 85 % of it, and the
+    one-policy variants left 14 % of the grid's wrists 10–13 cm short of rest, where every clip's ends
+    within 6 mm of its start. 0 (default): off."""
     rest_before_raise: bool = False
     """With ``rest_sigma_m`` > 0, also pay the rest reward (unscaled) before the clip's raise starts, so
     that the arm waits at rest through the clip's lead-in as the clip's does. Ours: with r_G ramped in
@@ -213,6 +227,10 @@ class PointingEnvCfg:
             bad("goal_gate", f"must be one of {GOAL_GATES}")
         if not (0.0 <= self.rest_sigma_m <= 1.0):
             bad("rest_sigma_m", "must be in [0, 1] metres")
+        if not (0.0 <= self.rest_settle_sigma_m <= 1.0):
+            bad("rest_settle_sigma_m", "must be in [0, 1] metres")
+        if self.rest_after_raise and self.rest_after_point:
+            bad("rest_after_raise", "is an alternative to rest_after_point's gain: set one of the two")
         if not (0.0 <= self.lead_in_keep_s <= 2.0):
             bad("lead_in_keep_s", "must be in [0, 2] seconds")
         if not (0.0 <= self.lead_in_sigma_m <= 1.0):

@@ -16,6 +16,10 @@ import numpy as np
 from motions.features import amp_row
 from motions.reward import R_PT_MAX, r_pt_of_angle, vector_angle
 
+RAISE_SHARE = 0.5
+"""``rest_after_raise``: a hold that took the wrist this share of the clip's distance from rest (or more)
+earns all of the rest reward after it, one that stayed at rest none."""
+
 
 @numba.njit(cache=True)
 def apply_actions(actions, clip, offset, scale, lo, hi, ctrl, previous, before, rate) -> None:
@@ -79,7 +83,7 @@ def squared_distance(p, q) -> float:
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
                   rest_after_point, rest_before_raise, rest_progress, retract_from, lead_in_sigma, hold_best, start_r_pt,
-                  aim_sigma, max_speed, free_root,
+                  rest_after_raise, hold_raise, settle_sigma, aim_sigma, max_speed, free_root,
                   fall_height, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -120,6 +124,8 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
             goal[i] = hold_best[i]
         if hold_start[c] <= time[i] <= hold_end[c] and not blown[i]:
             hold_best[i] = max(hold_best[i], r_pt)
+            if rest_after_raise:  # how far from rest the hold took the wrist
+                hold_raise[i] = max(hold_raise[i], math.sqrt(squared_distance(site_xpos[i, w], rest_wrist[c])))
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
             ramp = rest_weight(time[i], hold_end[c], rest_end[c])
             gain = 1.0
@@ -127,11 +133,15 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                 # never raising (hold_best = the rest pose's r_pt, ~0.17) earns none of it
                 gain = (hold_best[i] - start_r_pt[i]) / max(R_PT_MAX - start_r_pt[i], 1e-6)
                 gain = min(max(gain, 0.0), 1.0)
+            elif rest_after_raise:  # only as much as the hold raised the wrist, all of it from half the clip's way
+                gain = min(hold_raise[i] / (RAISE_SHARE * retract_from[c]), 1.0)
             early = rest_before_raise and time[i] < raise_start[c]  # still at rest until the clip raises
             if early or ramp * gain > 0.0:
                 d2 = squared_distance(site_xpos[i, w], rest_wrist[c])
                 if early:
                     goal[i] += R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
+                elif rest_progress and settle_sigma > 0.0 and time[i] >= rest_end[c]:  # the clip is back: settle at rest
+                    goal[i] += gain * R_PT_MAX * math.exp(-d2 / (settle_sigma * settle_sigma))
                 elif rest_progress:  # the share of the way back, capped by the ramp: keeping up is all it pays
                     back = max(0.0, 1.0 - math.sqrt(d2) / retract_from[c])
                     goal[i] += gain * R_PT_MAX * min(back, ramp)

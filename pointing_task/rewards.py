@@ -14,8 +14,9 @@ import dataclasses
 import math
 
 from motions.reward import R_PT_MAX, pointing_angle, pointing_reward, reward_from_angle, reward_to_angle_deg
+from pointing_task.kernels import RAISE_SHARE
 
-__all__ = ["R_PT_MAX", "ClipTiming", "goal_reward", "pointing_angle", "pointing_reward", "reward_from_angle",
+__all__ = ["RAISE_SHARE", "R_PT_MAX", "ClipTiming", "goal_reward", "hold_raise", "pointing_angle", "pointing_reward", "reward_from_angle",
            "reward_to_angle_deg"]
 
 
@@ -47,6 +48,7 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
                 start_r_pt: float = 0.0, wrist_to_rest_m: float = 0.0, rest_sigma_m: float = 0.0,
                 rest_after_point: bool = False, rest_before_raise: bool = False, rest_progress: bool = False,
                 retract_from_m: float = 1.0, lead_in_sigma_m: float = 0.0,
+                rest_after_raise: bool = False, hold_raise_m: float = 0.0, rest_settle_sigma_m: float = 0.0,
                 aim_sigma_deg: float = 0.0,
                 action_rate: float = 0.0, action_rate_weight: float = 0.0) -> tuple[float, float]:
     """r_G of one step, and the hold's best r_pt after it (``pointing_task.config.PointingEnvCfg``).
@@ -56,9 +58,11 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         t: the clip time after the step, seconds.
         clip: the reference clip's phase times.
         gate, rest_sigma_m, rest_after_point, rest_before_raise, rest_progress, lead_in_sigma_m,
-            aim_sigma_deg, action_rate_weight: the env config's fields of those names.
+            rest_after_raise, rest_settle_sigma_m, aim_sigma_deg, action_rate_weight: the env config's fields of those names.
         retract_from_m: ``rest_progress``'s d₀, the clip wrist's distance from its rest at the hold's end.
         hold_best: the best r_pt of this episode's hold before the step.
+        hold_raise_m: ``rest_after_raise``'s: the farthest the wrist has been from its rest in this
+            episode's hold, metres, after the step (:func:`hold_raise`).
         start_r_pt: r_pt of the episode's start pose.
         wrist_to_rest_m: the clip hand's wrist distance to where the clip's wrist rests (its first frame).
         action_rate: ‖a_t − a_t−1‖² + ‖a_t − 2a_t−1 + a_t−2‖² of the clipped actions.
@@ -81,8 +85,12 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         gain = 1.0
         if rest_after_point:  # as much as the hold pointed better than the start pose did
             gain = min(max((hold_best - start_r_pt) / max(R_PT_MAX - start_r_pt, 1e-6), 0.0), 1.0)
+        elif rest_after_raise:  # as much as the hold raised the wrist: all of it from RAISE_SHARE of the clip's way
+            gain = min(hold_raise_m / (RAISE_SHARE * retract_from_m), 1.0)
         if rest_before_raise and t < clip.raise_start:
             goal += R_PT_MAX * math.exp(-(wrist_to_rest_m / rest_sigma_m) ** 2)
+        elif rest_progress and rest_settle_sigma_m > 0 and t >= clip.rest:  # the clip is back: settle at rest
+            goal += gain * R_PT_MAX * math.exp(-(wrist_to_rest_m / rest_settle_sigma_m) ** 2)
         elif rest_progress:  # the share of the way back, capped by the ramp
             goal += gain * R_PT_MAX * min(max(0.0, 1.0 - wrist_to_rest_m / retract_from_m), ramp)
         else:
@@ -90,3 +98,9 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
     if lead_in_sigma_m > 0 and t < clip.raise_start:  # waiting at rest for the clip's raise costs nothing
         goal -= R_PT_MAX * (1.0 - math.exp(-(wrist_to_rest_m / lead_in_sigma_m) ** 2))
     return goal - action_rate_weight * action_rate, hold_best
+
+
+def hold_raise(hold_raise_m: float, t: float, clip: ClipTiming, wrist_to_rest_m: float) -> float:
+    """``rest_after_raise``'s state after a step at clip time ``t``: the farthest the wrist has been
+    from its rest in the hold (``hold_raise_m`` before the step)."""
+    return max(hold_raise_m, wrist_to_rest_m) if clip.hold_start <= t <= clip.hold_end else hold_raise_m

@@ -473,23 +473,27 @@ REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards
     dict(goal_gate="hold_latch", rest_sigma_m=0.25, rest_after_point=True, random_start_fraction=0.3),
     dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, trim_lead_in=True,
          random_start_fraction=0.7),
+    dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_raise=True, rest_progress=True, trim_lead_in=True,
+         random_start_fraction=0.7),
+    dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, rest_settle_sigma_m=0.1,
+         trim_lead_in=True, random_start_fraction=0.9),
 ]
 
 
 @pytest.mark.parametrize("options", REFERENCE_CONFIGS,
                          ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "cap_latch_trimmed", "hold_latch",
-                              "rest_progress"])
+                              "rest_progress", "rest_after_raise", "rest_settle"])
 def test_kernel_reward_equals_the_plain_python_reference(options):
     from motions.reward import pointing_angle
-    from pointing_task.rewards import ClipTiming, goal_reward
+    from pointing_task.rewards import ClipTiming, goal_reward, hold_raise
 
     env = make_vec_env("Pointing-All-v0", 8, seed=3, nthread=1, **options)
     cfg = env.cfg
     gen = torch.Generator().manual_seed(6)
     start_r = pointing_reward_of_clip_hand(env)
-    compared = 0
+    compared = paid = 0  # paid: steps that reach the option's own branch
     for _ in range(120):
-        hold_best_before = env._hold_best.copy()
+        hold_best_before, hold_raise_before = env._hold_best.copy(), env._hold_raise.copy()
         a = 0.4 * torch.randn(8, env.num_actions, generator=gen)
         a[:3] = 0.0
         _, r, _, _ = env.step(a)
@@ -500,19 +504,29 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
             d = env._batch.get_data(i)
             angle = float(pointing_angle(d.site_xpos[env.model.site(f"{hand}_elbow").id], wrists[i], env.targets[i]))
             timing = ClipTiming(env._hold[0][c], env._hold[1][c], env._hold[2][c], env._rest_end[c])
+            to_rest = float(np.linalg.norm(wrists[i] - env._rest_wrist[c]))
+            raised = hold_raise(float(hold_raise_before[i]), float(env._time[i]), timing, to_rest)
             expected, best = goal_reward(
                 angle, float(env._time[i]), timing, gate=cfg.goal_gate, hold_best=float(hold_best_before[i]),
-                start_r_pt=float(start_r[i]), wrist_to_rest_m=float(np.linalg.norm(wrists[i] - env._rest_wrist[c])),
+                start_r_pt=float(start_r[i]), wrist_to_rest_m=to_rest,
                 rest_sigma_m=cfg.rest_sigma_m, rest_after_point=cfg.rest_after_point,
                 rest_before_raise=cfg.rest_before_raise, rest_progress=cfg.rest_progress,
                 retract_from_m=float(env._retract_from[c]), lead_in_sigma_m=cfg.lead_in_sigma_m,
+                rest_after_raise=cfg.rest_after_raise, hold_raise_m=raised, rest_settle_sigma_m=cfg.rest_settle_sigma_m,
                 aim_sigma_deg=cfg.aim_sigma_deg,
                 action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight)
             assert float(r[i]) == pytest.approx(expected, abs=1e-5)
             assert env._hold_best[i] == pytest.approx(best, abs=1e-9)
+            if cfg.rest_after_raise:
+                assert env._hold_raise[i] == pytest.approx(raised, abs=1e-9)
+                paid += bool(env._time[i] > env._hold[2][c])  # where the gain is paid (partial ones: test_reward)
+            if cfg.rest_settle_sigma_m > 0:
+                paid += bool(env._time[i] >= env._rest_end[c])
             compared += 1
         start_r = np.where(keep, start_r, pointing_reward_of_clip_hand(env))
     assert compared > 500
+    if cfg.rest_after_raise or cfg.rest_settle_sigma_m > 0:
+        assert paid > 20
 
 
 def test_read_only_accessors_match_the_simulation():

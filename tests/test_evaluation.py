@@ -355,3 +355,5 @@ def test_report_table_columns_are_as_wide_as_their_text():
     w = _column_widths(["system", "D acc"], [["a", "0.66–0.74 / 0.92–0.96"], ["bb", "x"]])
     # widest texts 6 and 21 characters, plus 2 each: 8 / 31 and 23 / 31
     assert w == [8 / 31, 23 / 31]
+    # a header of two lines counts its longer line ("median", 6 characters, not 11): 8 / 14 and 6 / 14
+    assert _column_widths(["r_pt\nmedian", "back"], [["0.5", "1.00"]]) == [8 / 14, 6 / 14]

@@ -100,3 +100,48 @@ def test_the_way_back_pays_its_share_capped_by_the_ramp():
     plain = {**kw, "rest_progress": False}
     assert goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.4, **plain)[0] == pytest.approx(
         0.5 + 0.3 * R_PT_MAX * math.exp(-(0.4 / 0.25) ** 2))
+
+
+def test_rest_after_raise_pays_the_way_back_to_an_arm_that_rose_however_it_pointed():
+    from pointing_task.config import PointingEnvCfg
+    from pointing_task.rewards import RAISE_SHARE, ClipTiming, goal_reward, hold_raise
+
+    assert RAISE_SHARE == 0.5
+    clip = ClipTiming(raise_start=0.1, hold_start=1.1, hold_end=2.1, rest=3.1)
+    # the clip's wrist ended its hold 0.8 m from rest: a hold 0.4 m out (half of it) or more earns all of it
+    kw = dict(gate="latch", hold_best=0.2, rest_sigma_m=0.25, rest_progress=True, retract_from_m=0.8,
+              rest_after_raise=True, start_r_pt=0.3)  # it pointed worse than the start pose: rest_after_point's gain 0
+    angle = math.radians(60.0)
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.0, hold_raise_m=0.6, **kw)[0] == pytest.approx(0.2 + R_PT_MAX)
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.0, hold_raise_m=0.4, **kw)[0] == pytest.approx(0.2 + R_PT_MAX)
+    # 0.2 m out: half the gain; 0.3 s after the hold, at rest, half of the ramp's 0.3
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.0, hold_raise_m=0.2, **kw)[0] == pytest.approx(
+        0.2 + 0.5 * R_PT_MAX)
+    assert goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.0, hold_raise_m=0.2, **kw)[0] == pytest.approx(
+        0.2 + 0.5 * 0.3 * R_PT_MAX)
+    # never raised: none of it
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.0, hold_raise_m=0.0, **kw)[0] == pytest.approx(0.2)
+    # the state: the farthest distance from rest, counted only in the hold
+    assert hold_raise(0.3, 1.5, clip, 0.5) == 0.5
+    assert hold_raise(0.3, 1.5, clip, 0.1) == 0.3
+    assert hold_raise(0.3, 2.5, clip, 0.9) == 0.3
+    assert hold_raise(0.0, 0.5, clip, 0.9) == 0.0
+    with pytest.raises(ValueError, match="rest_after_raise"):
+        PointingEnvCfg(rest_sigma_m=0.25, rest_after_point=True, rest_after_raise=True).check()
+
+
+def test_rest_settle_pays_the_last_centimetres_once_the_clip_is_back():
+    from pointing_task.rewards import ClipTiming, goal_reward
+
+    clip = ClipTiming(raise_start=0.1, hold_start=1.1, hold_end=2.1, rest=3.1)
+    kw = dict(gate="latch", hold_best=0.5, rest_sigma_m=0.25, rest_progress=True, retract_from_m=0.8,
+              rest_settle_sigma_m=0.1)
+    angle = math.radians(60.0)
+    # on the way back it is still the share (0.3 s after the hold: 0.3·R_PT_MAX at rest)
+    assert goal_reward(angle, 2.4, clip, wrist_to_rest_m=0.0, **kw)[0] == pytest.approx(0.5 + 0.3 * R_PT_MAX)
+    # once the clip is back: 12 cm short earns e^(−1.44) of it, where the share paid 1 − 0.12/0.8 = 85 %
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.12, **kw)[0] == pytest.approx(
+        0.5 + R_PT_MAX * math.exp(-1.44))
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.0, **kw)[0] == pytest.approx(0.5 + R_PT_MAX)
+    off = {**kw, "rest_settle_sigma_m": 0.0}
+    assert goal_reward(angle, 3.5, clip, wrist_to_rest_m=0.12, **off)[0] == pytest.approx(0.5 + 0.85 * R_PT_MAX)

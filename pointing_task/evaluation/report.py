@@ -47,8 +47,10 @@ def _drop_constant_columns(header: list[str], rows: list[list[str]]) -> tuple[li
 
 def _column_widths(header: list[str], rows: list[list[str]]) -> list[float]:
     """Each column's share of the table's width, from its widest text (header or cell) plus a margin,
-    so that a long cell (a range such as "0.66–0.74 / 0.92–0.96") does not run into its neighbour."""
-    chars = [max(len(str(c)) for c in [h, *(r[j] for r in rows)]) + 2 for j, h in enumerate(header)]
+    so that a long cell (a range such as "0.66–0.74 / 0.92–0.96") does not run into its neighbour; a cell
+    of several lines counts its longest."""
+    chars = [max(len(line) for c in [h, *(r[j] for r in rows)] for line in str(c).split("\n")) + 2
+             for j, h in enumerate(header)]
     return [c / sum(chars) for c in chars]
 
 
@@ -60,9 +62,8 @@ def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note:
     fig.text(0.06, 0.95, title, fontsize=14, weight="bold")
     ax = fig.add_axes([0.04, 0.25, 0.92, 0.65])
     ax.axis("off")
-    first = 0.17  # the system names (amp_no_runtime) need the widest column
-    widths = [first] + [(1.0 - first) / (len(header) - 1)] * (len(header) - 1)
-    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths)
+    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center",
+                     colWidths=_column_widths(header, rows))
     table.auto_set_font_size(False)
     table.set_fontsize(8)
     table.scale(1.0, 1.4)
@@ -417,9 +418,8 @@ def _summary_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[s
     height = 0.026 * (len(rows) + 1)
     ax = fig.add_axes([0.03, 0.935 - height, 0.94, height])
     ax.axis("off")
-    widths = [0.15, 0.2] + [0.65 / (len(header) - 2)] * (len(header) - 2)
-    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths,
-                     bbox=[0, 0, 1, 1])
+    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center",
+                     colWidths=_column_widths(header, rows), bbox=[0, 0, 1, 1])
     table.auto_set_font_size(False)
     table.set_fontsize(8)
     y = 0.935 - height - 0.02
