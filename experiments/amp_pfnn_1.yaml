@@ -7,3 +7,5 @@ iterations: 1400            # one policy for every target: more samples than a c
 algorithm:
   amp_cfg:
     discriminator: pfnn
+env:
+  rest_settle_sigma_m: 0.1  # session 14, the one-policy variants only: once the clip is back, pay exp(−(d/0.1 m)²) (they stopped 12 cm short of rest; on the cluster policies it cost smoothness: docs/learner.md)

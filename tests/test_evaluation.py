@@ -13,7 +13,7 @@ import pytest
 from scipy.stats import gaussian_kde
 
 from pointing_task.evaluation import Motion, load_system, pointing_accuracy, spherical_grid
-from pointing_task.evaluation.accuracy import still_frames, wrist_speed
+from pointing_task.evaluation.accuracy import retracted, still_frames, wrist_speed
 from pointing_task.evaluation.density import kde_density
 from pointing_task.evaluation.naturalness import QUALITY_MEASURES, gesture_quality, motion_quality, naturalness
 from pointing_task.evaluation.referential import play, sample_trials
@@ -116,6 +116,22 @@ def test_gesture_quality_by_hand():
     assert q["free_arm_excursion_m"] == pytest.approx(1.0)
 
 
+def test_rest_gap_is_where_the_pointing_wrist_ends():
+    fps = 30.0
+    t = np.arange(61) / fps
+    still = np.zeros((61, 3))
+    # up 0.6 m and back down to 8 cm above the start: a gap of 0.08 m (retracted by the 10 cm rule)
+    short = np.zeros((61, 3))
+    short[:, 2] = np.interp(t, [0.0, 0.5, 1.5, 2.0], [0.0, 0.6, 0.6, 0.08])
+    q = gesture_quality(_two_wrist_motion(short, still, fps))
+    assert q["rest_gap_m"] == pytest.approx(0.08)
+    assert retracted(short)
+    # all the way back: none; the free arm's end does not count
+    home = short.copy()
+    home[-1] = 0.0
+    assert gesture_quality(_two_wrist_motion(home, short, fps))["rest_gap_m"] == 0.0
+
+
 def test_raise_onset_is_when_the_wrist_leaves_its_start():
     fps = 30.0
     t = np.arange(61) / fps
@@ -136,7 +152,7 @@ def test_raise_onset_is_when_the_wrist_leaves_its_start():
 
 
 def test_motion_quality_summaries():
-    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0, 0.9))) for v in range(1, 21)]
+    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0, 0.9, 0.01))) for v in range(1, 21)]
     assert all(len(r) == len(QUALITY_MEASURES) for r in rows)
     s = motion_quality(rows)
     # 1 … 20: mean 10.5, median 10.5, p95 by linear interpolation 1 + 0.95·19 = 19.05, max 20

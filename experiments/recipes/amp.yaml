@@ -8,7 +8,6 @@ env:
   rest_sigma_m: 0.25       # ours: after the hold, reward the wrist back at rest; wide enough to be found from the hold (session 7)
   rest_after_point: true   # ours: that rest reward scaled by how well the hold pointed (docs/learner.md)
   rest_progress: true      # session 13: after the hold, pay the share of the way back to rest (no drop at 3 m/s; docs/learner.md)
-  rest_settle_sigma_m: 0.1 # session 14: once the clip is back, pay exp(−(d/0.1 m)²): the one-policy variants stopped 12 cm short
   phase_input: true
   action_offset: rest      # ours: a = 0 holds the rest pose; the action spans each joint's reach in the clips (docs/learner.md)
   action_scale: 1.5

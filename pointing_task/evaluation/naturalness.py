@@ -21,7 +21,10 @@
   gets there). Chatter at the 30 Hz control rate is a 15 Hz zig-zag: it inflates the acceleration and
   the high-frequency share; a jerky start, the peak speed; a waving free arm, the excursion; an arm
   that sets off at once instead of waiting through the lead-in as every clip does, the onset (the
-  clips wait 0.6–1.2 s).
+  clips wait 0.6–1.2 s). Last, the rest gap: how far from where it started the pointing wrist ends (m).
+  Every clip ends within 6 mm of its start; a gesture counts as retracted under 10 cm
+  (``accuracy.RETRACTED_M``), and an arm that stops 8 cm short passes that test while it visibly
+  does not come back: the gap shows it.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ ONSET_DISTANCE_M = 0.05
 """m: the pointing wrist this far from where it started marks the raise's onset (the clips' idle sway
 is under 1 cm)."""
 QUALITY_MEASURES = ("wrist_accel_rms_mps2", "peak_wrist_speed_mps", "free_arm_excursion_m", "high_frequency_power",
-                    "raise_onset_s")
+                    "raise_onset_s", "rest_gap_m")
 """The per-gesture columns of :func:`motion_quality`."""
 
 
@@ -118,7 +121,7 @@ def naturalness(motions, gt_motions) -> dict:
 
 
 def gesture_quality(motion) -> dict:
-    """The five motion-quality measures of one gesture (module docstring), at 30 fps.
+    """The six motion-quality measures of one gesture (module docstring), at 30 fps.
 
     Returns:
         {measure: float} with the keys of :data:`QUALITY_MEASURES`.
@@ -139,7 +142,8 @@ def gesture_quality(motion) -> dict:
         total = power.sum()
         # a velocity constant to rounding error has no spectrum to share out (1e-10 (m/s)²/Hz)
         high = float(power[freq > HIGH_FREQUENCY_HZ].sum() / total) if total > 1e-10 else 0.0
-    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist))))
+    gap = float(np.linalg.norm(wrist[-1] - wrist[0]))
+    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist), gap)))
 
 
 def raise_onset(wrist: np.ndarray, fps: float = FPS) -> float:

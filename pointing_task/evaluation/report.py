@@ -333,16 +333,17 @@ def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
     rows = [["clips (train)", f"{clips['wrist_accel_rms_mps2']['median']:.1f}", "",
              f"{clips['peak_wrist_speed_mps']['p95']:.2f} (max {clips['peak_wrist_speed_mps']['max']:.2f})", "",
              f"{clips['free_arm_excursion_m']['p95'] * 100:.1f}", f"{clips['high_frequency_power']['mean']:.1%}",
-             _onset(clips)]]
+             _onset(clips), _rest_gap(clips)]]
     for name in systems:
         q = quality[name]
         rows.append([name, f"{q['wrist_accel_rms_mps2']['median']:.1f}", ratio(name, "wrist_accel_rms_mps2", "median"),
                      f"{q['peak_wrist_speed_mps']['p95']:.2f}",
                      f"{q['peak_wrist_speed_mps']['p95'] / clips['peak_wrist_speed_mps']['max']:.2f}×",
                      f"{q['free_arm_excursion_m']['p95'] * 100:.1f}", f"{q['high_frequency_power']['mean']:.1%}",
-                     _onset(q)])
+                     _onset(q), _rest_gap(q)])
     return ("Motion quality over the grid's gestures (chatter, jerk, free arm)",
-            ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz", "onset"],
+            ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz", "onset",
+             "rest gap"],
             rows,
                 "Every gesture resampled to 30 fps. accel RMS: the pointing wrist's second differences, median "
                 "over gestures (m/s²). peak speed: its largest forward-difference speed, 95th percentile over "
@@ -350,7 +351,15 @@ def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
                 "distance from where it started, 95th percentile (cm). > 5 Hz: the mean share of the pointing "
                 "wrist's velocity power above 5 Hz (chatter at the 30 Hz control rate sits at 15 Hz). onset: "
                 "the median time until the pointing wrist is 5 cm from where it started (s; the clips wait "
-                "through a lead-in, an arm that sets off at once shows here).")
+                "through a lead-in, an arm that sets off at once shows here). rest gap: how far from where it "
+                "started the pointing wrist ends, median / 95th percentile (cm; a gesture counts as retracted "
+                "under 10 cm, the clips end within 0.6 cm).")
+
+
+def _rest_gap(quality: dict) -> str:
+    """The median / p95 rest gap (cm) of a motion-quality summary, or "–" for one from before it existed."""
+    gap = quality.get("rest_gap_m")
+    return "–" if gap is None else f"{gap['median'] * 100:.1f} / {gap['p95'] * 100:.1f}"
 
 
 def _onset(quality: dict) -> str:

@@ -10,6 +10,7 @@ experiment:
     rest_sigma_m: 0.25
     rest_after_point: true
     rest_progress: true
+    rest_settle_sigma_m: 0.1
     phase_input: true
     action_offset: rest
     action_scale: 1.5
@@ -97,7 +98,7 @@ train_cfg:
   run_name: amp_base
 env_cfg:
   embodiment: upper_body
-  dataset: /tmp/s13/wt/motions/synthetic
+  dataset: /work/main/motions/synthetic
   num_clusters: natural
   cluster: null
   control_hz: 30.0
@@ -109,7 +110,9 @@ env_cfg:
   goal_gate: cap_latch
   rest_sigma_m: 0.25
   rest_after_point: true
+  rest_after_raise: false
   rest_progress: true
+  rest_settle_sigma_m: 0.1
   rest_before_raise: false
   trim_lead_in: true
   lead_in_keep_s: 0.1
