@@ -396,8 +396,9 @@ GLOSSARY = (
                 "test clips'."),
     ("motion measures", "per gesture at 30 fps: the pointing wrist's acceleration RMS (second differences), "
                         "its peak speed (forward differences), the free wrist's largest distance from its start, "
-                        "and the share of wrist-velocity power above 5 Hz (chatter at the 30 Hz control rate "
-                        "is a 15 Hz zig-zag)."),
+                        "the share of wrist-velocity power above 5 Hz (chatter at the 30 Hz control rate "
+                        "is a 15 Hz zig-zag), the raise's onset (until the wrist is 5 cm from its start) and "
+                        "the rest gap (how far from its start the wrist ends)."),
     ("95 % CI", "bootstrap percentile interval (2000 resamples, seeded) over grid points, referential trials "
                 "or gestures; for Spearman r, Fisher's z."),
 )
