@@ -139,7 +139,7 @@ class PointingEnvCfg:
     """> 0, with ``rest_progress``: once the clip's hand is back at rest, pay R_PT_MAX·gain·exp(−(d/σ)²)
     instead of the share of the way back, so that the last centimetres count. Ours (session 14): with
     the share alone, a wrist 12 cm from rest (of a way back of ~0.8 m) still earned 85 % of it, and the
-    one-policy variants left 14 % of the grid's wrists 10–13 cm short of rest, where every clip's ends
+    one-policy variants left 14 % of the grid's wrists 10–13 cm short of rest, where every clip ends
     within 6 mm of its start. 0 (default): off."""
     rest_before_raise: bool = False
     """With ``rest_sigma_m`` > 0, also pay the rest reward (unscaled) before the clip's raise starts, so

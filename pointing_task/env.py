@@ -212,7 +212,7 @@ class PointingVecEnv(VecEnv):
         self._targets = np.zeros((n, 3), dtype=np.float64)
         self._hold_best = np.zeros(n, dtype=np.float64)  # best r_pt in this episode's hold so far
         self._start_r_pt = np.zeros(n, dtype=np.float64)  # r_pt of the episode's start pose (rest_after_point)
-        self._hold_raise = np.zeros(n, dtype=np.float64)  # farthest the wrist was from rest in this hold (rest_after_raise)
+        self._hold_raise = np.zeros(n, dtype=np.float64)  # farthest from rest in this hold (rest_after_raise)
         # the last two clipped actions (the action-rate penalty) and this step's rate measure
         self._action_prev = np.zeros((n, m.nu))
         self._action_before = np.zeros((n, m.nu))
@@ -387,7 +387,8 @@ class PointingVecEnv(VecEnv):
             self._elbow, self._wrist, self._time, self.step_dt, self._steps, self._limit, *self._hold,
             self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.rest_after_point,
             cfg.rest_before_raise, cfg.rest_progress, self._retract_from, cfg.lead_in_sigma_m, self._hold_best,
-            self._start_r_pt, cfg.rest_after_raise, self._hold_raise, cfg.rest_settle_sigma_m, math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
+            self._start_r_pt, cfg.rest_after_raise, self._hold_raise, cfg.rest_settle_sigma_m,
+            math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
         blown = o["blown"]
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference

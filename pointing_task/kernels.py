@@ -140,7 +140,7 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                 d2 = squared_distance(site_xpos[i, w], rest_wrist[c])
                 if early:
                     goal[i] += R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))
-                elif rest_progress and settle_sigma > 0.0 and time[i] >= rest_end[c]:  # the clip is back: settle at rest
+                elif rest_progress and settle_sigma > 0.0 and time[i] >= rest_end[c]:  # the clip is back: settle
                     goal[i] += gain * R_PT_MAX * math.exp(-d2 / (settle_sigma * settle_sigma))
                 elif rest_progress:  # the share of the way back, capped by the ramp: keeping up is all it pays
                     back = max(0.0, 1.0 - math.sqrt(d2) / retract_from[c])

@@ -16,8 +16,8 @@ import math
 from motions.reward import R_PT_MAX, pointing_angle, pointing_reward, reward_from_angle, reward_to_angle_deg
 from pointing_task.kernels import RAISE_SHARE
 
-__all__ = ["RAISE_SHARE", "R_PT_MAX", "ClipTiming", "goal_reward", "hold_raise", "pointing_angle", "pointing_reward", "reward_from_angle",
-           "reward_to_angle_deg"]
+__all__ = ["RAISE_SHARE", "R_PT_MAX", "ClipTiming", "goal_reward", "hold_raise", "pointing_angle", "pointing_reward",
+           "reward_from_angle", "reward_to_angle_deg"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,7 +58,8 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         t: the clip time after the step, seconds.
         clip: the reference clip's phase times.
         gate, rest_sigma_m, rest_after_point, rest_before_raise, rest_progress, lead_in_sigma_m,
-            rest_after_raise, rest_settle_sigma_m, aim_sigma_deg, action_rate_weight: the env config's fields of those names.
+            rest_after_raise, rest_settle_sigma_m, aim_sigma_deg, action_rate_weight: the env config's
+            fields of those names.
         retract_from_m: ``rest_progress``'s d₀, the clip wrist's distance from its rest at the hold's end.
         hold_best: the best r_pt of this episode's hold before the step.
         hold_raise_m: ``rest_after_raise``'s: the farthest the wrist has been from its rest in this

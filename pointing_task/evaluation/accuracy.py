@@ -88,9 +88,14 @@ def pointing_accuracy(elbow: np.ndarray, wrist: np.ndarray, target: np.ndarray, 
     return Accuracy(r, float(reward_to_angle_deg(r)), frame, True)
 
 
+def rest_gap(wrist: np.ndarray) -> float:
+    """(T, 3) pointing-wrist trajectory → how far from its start it ends, metres."""
+    return float(np.linalg.norm(wrist[-1] - wrist[0]))
+
+
 def retracted(wrist: np.ndarray) -> bool:
     """(T, 3) pointing-wrist trajectory → whether it ends within RETRACTED_M of its start."""
-    return bool(np.linalg.norm(wrist[-1] - wrist[0]) < RETRACTED_M)
+    return rest_gap(wrist) < RETRACTED_M
 
 
 def polar(points: np.ndarray, centre: np.ndarray = GRID_CENTRE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

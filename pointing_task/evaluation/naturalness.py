@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg, signal
 
-from pointing_task.evaluation.accuracy import wrist_speed
+from pointing_task.evaluation.accuracy import rest_gap, wrist_speed
 
 FEATURE_KEYPOINTS = ("head", "eyes", "neck", "chest", "right_shoulder", "left_shoulder", "right_elbow",
                      "left_elbow", "right_wrist", "left_wrist", "right_index_tip", "left_index_tip",
@@ -142,8 +142,7 @@ def gesture_quality(motion) -> dict:
         total = power.sum()
         # a velocity constant to rounding error has no spectrum to share out (1e-10 (m/s)²/Hz)
         high = float(power[freq > HIGH_FREQUENCY_HZ].sum() / total) if total > 1e-10 else 0.0
-    gap = float(np.linalg.norm(wrist[-1] - wrist[0]))
-    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist), gap)))
+    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist), rest_gap(wrist))))
 
 
 def raise_onset(wrist: np.ndarray, fps: float = FPS) -> float:
