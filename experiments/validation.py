@@ -97,6 +97,10 @@ class PolicyValidator(GestureValidator):
         self.env = make_vec_env(task_id, count, seed=exp["seed"] + 1, **exp["env"])
         clips = load_dataset(exp["env"].get("dataset") or DEFAULT_DATASET).split("train")
         super().__init__(self.env.library.targets, self.env.cfg.target_box_m, count, exp["seed"] + 1, clips)
+        region = int(round(self.env.cfg.target_region_fraction * count))
+        if region:  # the share of training targets drawn from the dispatch region, drawn from it here too
+            pool = self.env._region_targets
+            self.targets[:region] = pool[np.random.default_rng([exp["seed"] + 1, 15]).choice(len(pool), region)]
 
     def __call__(self, runner) -> dict:
         from pointing_task.evaluation.policy import rollout_motions

@@ -81,6 +81,15 @@ class PointingEnvCfg:
     """Policy rate; physics runs at 120 Hz, so 30 Hz is 4 substeps per env step."""
     target_box_m: float = 0.20
     """Edge of the cube, centred on the clip's target, that training targets are drawn from (paper)."""
+    target_region_fraction: float = 0.0
+    """Share of training episodes whose target is drawn instead uniformly from the task's dispatch
+    region: the training targets' half-cylinder (height, arc and radius ranges, the paper's test-target
+    sampler), restricted for a cluster task to the points whose nearest training target is in the
+    cluster, which is where evaluation sends the cluster's policy. The episode's clip is then the
+    task clip nearest the target, of the hand the data uses on that side (as in evaluation). Ours
+    (session 15): with clip target + box alone a cluster policy sees 7–17 targets ±10 cm, and the
+    K8-1 policy pointed its forearm at one azimuth for targets 50° apart. Tried, not adopted: at 0.5,
+    K8-1 reached 0.501 on its grid points in 8 min against 0.530 without (docs/learner.md). 0: off."""
     phase_input: bool = True
     """Give the policy the phase p = t / T_clip ("AMP base"); False is "AMP base no runtime"."""
     hand_input: bool = True
@@ -223,6 +232,8 @@ class PointingEnvCfg:
             bad("control_hz", f"must divide the {1 / TIMESTEP:g} Hz physics rate")
         if not 0.0 <= self.target_box_m <= 1.0:
             bad("target_box_m", "must be in [0, 1] metres")
+        if not 0.0 <= self.target_region_fraction <= 1.0:
+            bad("target_region_fraction", "must be in [0, 1]")
         if self.goal_gate not in GOAL_GATES:
             bad("goal_gate", f"must be one of {GOAL_GATES}")
         if not (0.0 <= self.rest_sigma_m <= 1.0):

@@ -54,6 +54,8 @@ def _training_clips(root: str, mtime: int) -> tuple:
     return tuple(load_dataset(root).split("train"))
 
 
+REGION_POOL = 20000
+"""Half-cylinder points drawn for ``target_region_fraction``'s pool, before a cluster keeps its own."""
 _BAD_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                          mujoco.mjtWarning.mjWARN_BADQACC)])
 
@@ -135,6 +137,7 @@ class PointingVecEnv(VecEnv):
         half = cfg.target_box_m / 2
         for corner in (-half, half):
             validate_targets(self.library.targets + corner)
+        self._region_targets, self._region_clips = self._dispatch_region(cfg, train)
         fps = self.library.clip_fps
         bounds = np.array([c.phase_bounds for c in self.library.clips], dtype=np.float64)
         # (raise_start, hold_start, hold_end) of each clip, seconds: the goal gate's clock
@@ -258,6 +261,22 @@ class PointingVecEnv(VecEnv):
         self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
         return self.get_observations()
 
+    def _dispatch_region(self, cfg: PointingEnvCfg, train) -> tuple[np.ndarray, np.ndarray]:
+        """With ``target_region_fraction``: a fixed pool of targets uniform in the task's dispatch region
+        (:attr:`PointingEnvCfg.target_region_fraction`) and each one's clip; empty arrays without it."""
+        if cfg.target_region_fraction <= 0:
+            return np.empty((0, 3)), np.empty(0, dtype=np.int64)
+        from pointing_task.evaluation.accuracy import cylinder_ranges, sample_cylinder
+
+        all_targets = np.array([c.target for c in train], dtype=np.float64)
+        pool = sample_cylinder(REGION_POOL, cylinder_ranges(all_targets), np.random.default_rng([cfg.seed, 15]))
+        if cfg.cluster is not None:
+            labels = load_clusters(cfg.dataset).nearest_cluster(pool, cfg.num_clusters)
+            pool = pool[labels == cfg.cluster]
+        if len(pool) == 0:
+            raise ValueError(f"cluster {cfg.cluster} of {cfg.num_clusters} has no dispatch region in the half-cylinder")
+        return validate_targets(pool), self.nearest_clip(pool)
+
     def nearest_clip(self, targets: np.ndarray) -> np.ndarray:
         """(N, 3) world targets → (N,) index of the task clip with the nearest target among the clips
         of the hand the data uses on that side (:func:`pointing_task.handedness.data_hand`); of all
@@ -281,6 +300,13 @@ class PointingVecEnv(VecEnv):
             times = np.where(random_start, lib.sample_times(clip_ids, rng, end_margin=self.step_dt), 0.0)
             half = self.cfg.target_box_m / 2
             targets = lib.targets[clip_ids] + rng.uniform(-half, half, size=(k, 3))
+            region = (rng.uniform(size=k) < self.cfg.target_region_fraction if self.cfg.target_region_fraction > 0
+                      else np.zeros(k, dtype=bool))  # off: the random stream as before the option
+            if region.any():  # targets of the task's dispatch region, each with its nearest clip
+                pick = rng.integers(len(self._region_targets), size=int(region.sum()))
+                clip_ids[region], targets[region] = self._region_clips[pick], self._region_targets[pick]
+                times[region] = np.where(random_start[region],
+                                         lib.sample_times(clip_ids[region], rng, end_margin=self.step_dt), 0.0)
         b = self._batch
         # Episodes must not depend on what ran before in a simulation: the solver warm start is the
         # only carried-over state (besides qpos/qvel/ctrl/mocap, written below). mj_resetData is ~10×

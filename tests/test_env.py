@@ -570,3 +570,39 @@ def test_a_trimmed_lead_in_starts_every_clock_shortly_before_the_raise():
         assert np.all(m.qpos[:n + 1] == m.qpos[0])
     with pytest.raises(ValueError, match="lead_in_keep_s"):
         PointingEnvCfg(lead_in_keep_s=-0.1).check()
+
+
+def test_region_targets_are_the_dispatch_region_with_their_nearest_clip():
+    from motions.dataset import load_dataset
+    from pointing_task.clusters import nearest_cluster
+    from pointing_task.evaluation.accuracy import cylinder_ranges
+
+    off = make_vec_env("Pointing-K8-Cluster1-v0", 8, nthread=1)
+    assert off._region_targets.shape == (0, 3)  # off: no pool, the box sampler alone
+    env = make_vec_env("Pointing-K8-Cluster1-v0", 64, nthread=1, target_region_fraction=1.0)
+    env.reset()
+    targets, clips = env._targets.copy(), env._clip.copy()
+    # every episode's target lies where evaluation sends this policy, in the half-cylinder ...
+    assert np.all(np.asarray(nearest_cluster(targets, 8)) == 1)
+    ranges = cylinder_ranges(load_dataset().targets("train"))
+    azimuth = np.degrees(np.arctan2(targets[:, 1], targets[:, 0]))
+    assert np.all((azimuth >= ranges["azimuth_deg"][0] - 1e-9) & (azimuth <= ranges["azimuth_deg"][1] + 1e-9))
+    assert np.all((targets[:, 2] >= ranges["height_m"][0]) & (targets[:, 2] <= ranges["height_m"][1]))
+    # ... with the clip evaluation would pair it with, and spread beyond the clips' ±10 cm boxes
+    assert np.array_equal(clips, env.nearest_clip(targets))
+    assert np.abs(targets - env.library.targets[clips]).max() > 0.3
+    with pytest.raises(ValueError, match="target_region_fraction"):
+        make_env_cfg("Pointing-All-v0", target_region_fraction=1.5).check()
+
+
+def test_validation_draws_the_region_share_of_its_targets_from_the_region():
+    from experiments.validation import PolicyValidator
+    from pointing_task.clusters import nearest_cluster
+
+    exp = {"seed": 0, "env": {"nthread": 1, "target_region_fraction": 0.5}}
+    v = PolicyValidator("Pointing-K8-Cluster1-v0", exp, 8)
+    box = np.abs(v.targets[:, None] - v.env.library.targets[None]).max(axis=-1).min(axis=1) <= 0.1 + 1e-9
+    assert box[4:].all()  # the clip-target boxes, as without the option
+    pool = v.env._region_targets
+    assert all(np.isclose(pool, t).all(axis=1).any() for t in v.targets[:4])  # the region's share
+    assert np.all(np.asarray(nearest_cluster(v.targets[:4], 8)) == 1)
