@@ -166,8 +166,8 @@ class MotionLibrary:
         return (self._joint_pos[a] + (self._joint_pos[b] - self._joint_pos[a]) * w,
                 self._joint_vel[a] + (self._joint_vel[b] - self._joint_vel[a]) * w)
 
-    def sample_expert_pairs(self, n: int, dt: float, rng: np.random.Generator,
-                            device: str | torch.device = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
+    def sample_expert_pairs(self, n: int, dt: float, rng: np.random.Generator, device: str | torch.device = "cpu",
+                            clip_ids: np.ndarray | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """Expert transitions for the discriminator.
 
         Args:
@@ -175,12 +175,14 @@ class MotionLibrary:
             dt: time between the two frames, seconds (the control step).
             rng: random generator.
             device: torch device of the result.
+            clip_ids: (n,) clips to take them from (default: drawn as :meth:`sample_clips` draws).
 
         Returns:
             features (n, 2F) float32 from :func:`motions.features.amp_pair_features`, and the phase of
             s_t (n,) float32.
         """
-        clip_ids = self.sample_clips(n, rng)
+        if clip_ids is None:
+            clip_ids = self.sample_clips(n, rng)
         t = self.sample_times(clip_ids, rng, end_margin=dt)
         feats = torch.from_numpy(amp_pair_features(self.state(clip_ids, t), self.state(clip_ids, t + dt))).to(device)
         phase = torch.as_tensor(self.phase(clip_ids, t), dtype=torch.float32, device=device)

@@ -105,6 +105,15 @@ class PointingEnvCfg:
     two vectors whose angle r_pt scores. The paper gives the target position only; with it the policy
     must learn the forearm's geometry before it can aim (``benchmarks/time_to_accuracy.py`` with
     ``--set env.aim_input=false``, docs/learner.md)."""
+    disc_target_input: bool = False
+    """Give the discriminator the target too: each frame's φ(s) gets the episode's world target
+    appended (policy pairs), and each expert pair its clip's target plus the same uniform offset in
+    the target box as a training target, so that the style reward asks "does this move like the clips
+    for this target", not "like the clips of the task": a target-conditioned discriminator. Ours
+    (session 15): a cluster's clips crowd at a few azimuths (K8-1: 8 of 17 within 3°), and its policy
+    turned the forearm only 0.4° per degree of target azimuth across its cluster where amp_base,
+    whose clips spread evenly, turns 0.9°. Tried, not adopted: K8-1 0.527 on its grid points in 8 min
+    (0.530 without), K8-3 0.583 (0.594), the forearm as unturned (docs/learner.md). Off by default."""
     goal_gate: str = "none"
     """``"none"``: r_G at every step (the paper); ``"hold"``: only while the reference clip holds its
     point; ``"ramp"``: ramped in over the raise, paid in the hold, 0 after; ``"latch"``: as ramp, and

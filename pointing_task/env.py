@@ -194,8 +194,10 @@ class PointingVecEnv(VecEnv):
         self._num_sensor_obs = sum(s for n, s in layout if n not in ("aim", "hand", "phase"))
         assert m.nsensordata == POLICY_SENSOR_OFFSET + self._num_sensor_obs, "sensor layout drifted"
         self.num_critic_obs = self.num_policy_obs + sum(s for _, s in CRITIC_EXTRA)
-        self.amp_dim = amp_feature_size(len(names), len(self._key_sites))
-        """F, the size of φ(s); the discriminator sees pairs of 2F."""
+        self._amp_width = amp_feature_size(len(names), len(self._key_sites))
+        self.amp_dim = self._amp_width + (3 if cfg.disc_target_input else 0)
+        """F, the size of φ(s) (with ``disc_target_input``, the world target appended); the
+        discriminator sees pairs of 2F."""
         if cfg.mirror_left:  # left-hand episodes are shown to the policy as their mirror (pointing_task.symmetry)
             perm, sign = observation_mirror(layout, bodies, names, m, extra=len(CRITIC_EXTRA))
             self._obs_mirror = perm, sign.astype(np.float32)  # the observations' dtype, once
@@ -220,7 +222,7 @@ class PointingVecEnv(VecEnv):
         self._action_prev = np.zeros((n, m.nu))
         self._action_before = np.zeros((n, m.nu))
         self._action_rate = np.zeros(n)
-        self._amp = np.zeros((n, self.amp_dim), dtype=np.float32)
+        self._amp = np.zeros((n, self._amp_width), dtype=np.float32)  # the kernel's φ(s), no target
         self._all_rows = np.arange(n)
         self._phase_buf = np.zeros(n, dtype=np.float32)  # phase of the last observation (s_t of the next step)
         self._out = {k: np.zeros(n, dtype=np.float64) for k in ("goal", "angle_deg")}
@@ -383,7 +385,14 @@ class PointingVecEnv(VecEnv):
             critic[rows] = critic[rows][:, perm] * sign
         critic_t = torch.from_numpy(critic)
         return TensorDict({"policy": critic_t[:, :self.num_policy_obs].clone(), "critic": critic_t,
-                           "amp": torch.from_numpy(self._amp.copy())}, batch_size=[self.num_envs], device=self.device)
+                           "amp": torch.from_numpy(self._with_target(self._amp, self._targets))},
+                          batch_size=[self.num_envs], device=self.device)
+
+    def _with_target(self, features: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """(N, F₀) kernel φ(s) → (N, ``amp_dim``): a copy, the targets appended with ``disc_target_input``."""
+        if not self.cfg.disc_target_input:
+            return features.copy()
+        return np.concatenate([features, targets.astype(np.float32)], axis=1)
 
     # ---------------------------------------------------------------- stepping
 
@@ -445,7 +454,8 @@ class PointingVecEnv(VecEnv):
         amp_next = self._amp.copy()  # φ(s_t+1) before any reset
         if self._stats.blowups:  # a blown-up s_t+1 is meaningless: pair s_t with itself
             amp_next[tr.blown_up] = amp_prev[tr.blown_up]
-        amp_pair = torch.from_numpy(np.concatenate([amp_prev, amp_next], axis=1))
+        amp_pair = torch.from_numpy(np.concatenate([self._with_target(amp_prev, self._targets),
+                                                    self._with_target(amp_next, self._targets)], axis=1))
         dones = tr.terminated | tr.truncated
         self._reset_envs(np.flatnonzero(dones))
         self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
@@ -466,8 +476,19 @@ class PointingVecEnv(VecEnv):
     # ------------------------------------------------------------ AMP interface
 
     def sample_expert_amp(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """Expert transitions of this task's clips: (n, 2F) pairs at the control dt, (n,) phases."""
-        return self.library.sample_expert_pairs(n, self.step_dt, self._rng, device=self.device)
+        """Expert transitions of this task's clips: (n, 2F) pairs at the control dt, (n,) phases; with
+        ``disc_target_input`` each frame carries its clip's target plus a target-box offset."""
+        lib, rng = self.library, self._rng
+        if not self.cfg.disc_target_input:
+            return lib.sample_expert_pairs(n, self.step_dt, rng, device=self.device)
+        clip_ids = lib.sample_clips(n, rng)
+        pairs, phase = lib.sample_expert_pairs(n, self.step_dt, rng, clip_ids=clip_ids)
+        half = self.cfg.target_box_m / 2
+        g = lib.targets[clip_ids] + rng.uniform(-half, half, size=(n, 3))
+        f = pairs.numpy()
+        w = self._amp_width
+        out = np.concatenate([self._with_target(f[:, :w], g), self._with_target(f[:, w:], g)], axis=1)
+        return torch.from_numpy(out).to(self.device), phase.to(self.device)
 
     @property
     def counts(self) -> dict:

@@ -606,3 +606,27 @@ def test_validation_draws_the_region_share_of_its_targets_from_the_region():
     pool = v.env._region_targets
     assert all(np.isclose(pool, t).all(axis=1).any() for t in v.targets[:4])  # the region's share
     assert np.all(np.asarray(nearest_cluster(v.targets[:4], 8)) == 1)
+
+
+def test_target_conditioned_discriminator_sees_the_episode_and_clip_targets():
+    plain = make_vec_env("Pointing-K8-Cluster1-v0", 4, nthread=1, seed=2)
+    env = make_vec_env("Pointing-K8-Cluster1-v0", 4, nthread=1, seed=2, disc_target_input=True)
+    f = env.amp_dim
+    assert f == plain.amp_dim + 3
+    targets = env.targets
+    _, _, dones, extras = env.step(torch.zeros(4, env.num_actions))
+    pair = extras["amp_obs"].numpy()
+    _, _, _, plain_extras = plain.step(torch.zeros(4, plain.num_actions))
+    g = plain.amp_dim
+    # φ(s) is unchanged; each frame of the pair carries the target of the episode the pair belongs to
+    np.testing.assert_array_equal(np.concatenate([pair[:, :g], pair[:, f:f + g]], axis=1), plain_extras["amp_obs"].numpy())
+    np.testing.assert_allclose(pair[:, g:f], targets, atol=1e-6)
+    np.testing.assert_allclose(pair[:, f + g:], targets, atol=1e-6)
+    # expert pairs: their clip's target plus an offset within the target box, in both frames
+    expert, phase = env.sample_expert_amp(256)
+    e = expert.numpy()
+    assert e.shape == (256, 2 * f) and phase.shape == (256,)
+    np.testing.assert_array_equal(e[:, g:f], e[:, f + g:])
+    gap = np.abs(e[:, None, g:f] - env.library.targets[None]).max(axis=-1).min(axis=1)
+    assert gap.max() <= env.cfg.target_box_m / 2 + 1e-6
+    assert len(np.unique(np.round(e[:, g:f], 3), axis=0)) > 200  # jittered, not the 17 clip targets
