@@ -6,5 +6,8 @@ iterations: 1400            # one policy for every target: more samples than a c
 algorithm:
   amp_cfg:
     discriminator: mlp
+    task_reward_weight: 0.6   # session 15: more style than the recipe's 0.7 / 0.3; with the rate term below, within the motion limits (docs/learner.md)
+    style_reward_weight: 0.4
 env:
   rest_settle_sigma_m: 0.1  # session 14, the one-policy variants only: once the clip is back, pay exp(−(d/0.1 m)²) (they stopped 12 cm short of rest; on the cluster policies it cost smoothness: docs/learner.md)
+  action_rate_weight: 0.15  # session 15: 3× the recipe's, against its rough wrist (accel 2.11× GT-NN's → 1.16×; docs/learner.md)

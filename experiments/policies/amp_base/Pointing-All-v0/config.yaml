@@ -10,13 +10,13 @@ experiment:
     rest_sigma_m: 0.25
     rest_after_point: true
     rest_progress: true
-    rest_settle_sigma_m: 0.1
     phase_input: true
     action_offset: rest
     action_scale: 1.5
-    action_rate_weight: 0.05
+    action_rate_weight: 0.15
     random_start_fraction: 0.5
     mirror_left: true
+    rest_settle_sigma_m: 0.1
     nthread: 1
   runner:
     num_steps_per_env: 16
@@ -29,8 +29,8 @@ experiment:
     amp_cfg:
       disc_steps: 1
       input_noise: 1.0
-      task_reward_weight: 0.7
-      style_reward_weight: 0.3
+      task_reward_weight: 0.6
+      style_reward_weight: 0.4
       discriminator: mlp
     schedule: fixed
   actor:
@@ -73,8 +73,8 @@ train_cfg:
     amp_cfg:
       disc_steps: 1
       input_noise: 1.0
-      task_reward_weight: 0.7
-      style_reward_weight: 0.3
+      task_reward_weight: 0.6
+      style_reward_weight: 0.4
       discriminator: mlp
     schedule: fixed
   actor:
@@ -103,10 +103,12 @@ env_cfg:
   cluster: null
   control_hz: 30.0
   target_box_m: 0.2
+  target_region_fraction: 0.0
   phase_input: true
   hand_input: true
   mirror_left: true
   aim_input: true
+  disc_target_input: false
   goal_gate: cap_latch
   rest_sigma_m: 0.25
   rest_after_point: true
@@ -125,7 +127,7 @@ env_cfg:
   action_clip: 1.0
   action_offset: rest
   action_scale: 1.5
-  action_rate_weight: 0.05
+  action_rate_weight: 0.15
   nthread: 1
   seed: 0
   device: cpu
