@@ -14,6 +14,7 @@ from experiments.schema import NAME_PATTERN, dataclass_fields, strict_model, val
 DEFAULTS = {
     "name": None,
     "clusters": 1,
+    "mirror_clusters": False,
     "num_envs": 256,
     "iterations": 300,
     "seed": 0,
@@ -77,6 +78,7 @@ def experiment_model():
     env = strict_model("env", dataclass_fields(PointingEnvCfg))
     return strict_model("experiment", {
         "name": (pydantic.constr(pattern=NAME_PATTERN), ...), "clusters": (Literal[1, 3, 8, "natural"], ...),
+        "mirror_clusters": (bool, ...),
         "num_envs": (pydantic.PositiveInt, ...), "iterations": (pydantic.PositiveInt, ...),
         "seed": (pydantic.NonNegativeInt, ...), "env": (env, ...), "runner": (runner, ...),
         "algorithm": (algorithm, ...), "actor": (model, ...), "critic": (model, ...),
@@ -110,9 +112,17 @@ def load_amp_experiment(raw: dict, where: str) -> dict:
 
     try:
         AMPConfig.from_dict({**exp["algorithm"]["amp_cfg"], "amp_dim": 1})  # checks its keys and choices
-        make_env_cfg("Pointing-All-v0", **exp["env"])  # checks the env overrides
+        env_cfg = make_env_cfg("Pointing-All-v0", **exp["env"])  # checks the env overrides
     except (ValueError, TaskError) as e:
         raise ExperimentError(f"{where}: {e}") from None
+    if exp["mirror_clusters"]:
+        if not env_cfg.mirror_left:
+            raise ExperimentError(f"{where}: mirror_clusters needs env.mirror_left: true (a cluster's mirror is "
+                                  "the same problem only when left-hand episodes are shown mirrored)")
+        if _partners(exp) is None:
+            raise ExperimentError(f"{where}: mirror_clusters: the {exp['clusters']}-cluster partition of the "
+                                  "dataset is not mirror-symmetric (some cluster's mirror images are not one "
+                                  "cluster); train every cluster (mirror_clusters: false)")
     exp["model"] = "amp"
     return exp
 
@@ -130,6 +140,32 @@ def task_ids(exp: dict) -> list[str]:
     from pointing_task.run_folder import experiment_tasks
 
     return experiment_tasks(exp["clusters"], exp["env"].get("dataset"))
+
+
+def _partners(exp: dict):
+    """The partition's mirror partner of each cluster (``TargetClusters.mirror_partners``), or None."""
+    from pointing_task.clusters import load_clusters
+
+    dataset = exp["env"].get("dataset")
+    clusters = load_clusters(dataset) if dataset else load_clusters()
+    return clusters.mirror_partners("natural" if exp["clusters"] == "natural" else int(exp["clusters"]))
+
+
+def mirror_twins(exp: dict) -> dict[str, str]:
+    """{twin task: the task whose policy it is} with ``mirror_clusters``: of each mirror pair of
+    clusters (k, partner k) the lower k trains and the other gets its policy, as the same problem
+    mirrored (``pointing_task.symmetry``; ``experiments.train.write_mirror_twin``). Empty without."""
+    if not exp.get("mirror_clusters") or str(exp["clusters"]) == "1":
+        return {}
+    tasks = task_ids(exp)
+    partner = _partners(exp)
+    return {tasks[k]: tasks[int(p)] for k, p in enumerate(partner) if p < k}
+
+
+def trained_task_ids(exp: dict) -> list[str]:
+    """The tasks whose policies are trained (:func:`task_ids` less the mirror twins)."""
+    twins = mirror_twins(exp)
+    return [t for t in task_ids(exp) if t not in twins]
 
 
 def train_cfg(exp: dict) -> dict:

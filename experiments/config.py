@@ -6,6 +6,7 @@ Top-level keys (all optional except ``name``):
     name: amp_base              # run folder name
     model: amp                  # amp (this file's keys) or moglow (experiments/moglow_train.py)
     clusters: 1                 # 1: one policy on Pointing-All-v0; 3, 8, natural: one policy per cluster
+    mirror_clusters: false      # train one policy per mirror pair of clusters; its twin gets it mirrored (needs env.mirror_left)
     num_envs: 256
     iterations: 300             # PPO iterations per policy
     seed: 0

@@ -53,11 +53,12 @@ def seed_root(out: str | os.PathLike, exp: dict, seed_index: int, seeds: int) ->
 
 def plan_jobs(exp: dict, out: str | os.PathLike, seeds: int) -> list[Job]:
     """Every (seed, task) job of the experiment, seeds outermost."""
-    from experiments.amp_config import task_ids
+    from experiments.amp_config import trained_task_ids
 
     if seeds < 1:
         raise ExperimentError(f"--seeds must be at least 1, got {seeds}")
-    return [Job(task, k, seed_root(out, exp, k, seeds) / task) for k in range(seeds) for task in task_ids(exp)]
+    return [Job(task, k, seed_root(out, exp, k, seeds) / task) for k in range(seeds)
+            for task in trained_task_ids(exp)]  # a mirror twin comes with its source's job
 
 
 def job_experiment(exp: dict, job: Job, threads: int) -> dict:
@@ -106,12 +107,19 @@ def _job_or_error(exp: dict, job: Job, threads: int, resume: bool,
 
 
 def pending(jobs: list[Job], exp: dict) -> list[Job]:
-    """The jobs that still have iterations to train (``--resume``)."""
-    from experiments.train import iterations_done
+    """The jobs that still have iterations to train (``--resume``); a finished one whose mirror twin
+    is missing (killed in between) gets its twin written here."""
+    from experiments.amp_config import mirror_twins
+    from experiments.train import iterations_done, write_twins
     from pointing_task.run_folder import RunFolder
 
-    return [j for j in jobs if iterations_done(j.run) < exp["iterations"]
+    todo = [j for j in jobs if iterations_done(j.run) < exp["iterations"]
             or not RunFolder(j.run.parent).is_finished([j.task])]
+    twins = mirror_twins(exp)
+    for j in jobs:
+        if j not in todo and not RunFolder(j.run.parent).is_finished([t for t, s in twins.items() if s == j.task]):
+            write_twins(exp, j.task, j.run)
+    return todo
 
 
 def run_jobs(exp: dict, jobs: list[Job], workers: int, ray_address: str | None = None, resume: bool = False,

@@ -26,7 +26,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from experiments.amp_config import learning_rate_at, task_ids, train_cfg
+from experiments.amp_config import learning_rate_at, mirror_twins, task_ids, trained_task_ids, train_cfg
 from experiments.errors import ExperimentError, git_commit
 from experiments.validation import PolicyValidator
 from pointing_task.run_folder import POLICY_FILE, RunFolder  # the one rule for what is evaluated
@@ -351,7 +351,41 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
              "kept_iteration": progress.kept.get("iteration", runner.current_learning_iteration),
              "kept": progress.kept, "validations": progress.validations}
     (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
+    write_twins(exp, task_id, run)
     return facts
+
+
+def write_twins(exp: dict, task_id: str, run: Path) -> None:
+    """With ``mirror_clusters``: give each mirror twin of ``task_id`` the trained policy of ``run``."""
+    for twin, source in mirror_twins(exp).items():
+        if source == task_id:
+            write_mirror_twin(run, run.parent / twin, twin)
+
+
+def write_mirror_twin(source: Path, dest: Path, twin_task: str) -> None:
+    """The task folder of a mirror twin (``mirror_clusters``): the source's kept ``policy.pt``, its
+    ``config.yaml`` for the twin's task, and its ``train.json`` marked ``mirror_of`` (with no time or
+    samples of its own: the report's sums count the training once). The twin's env shows each
+    episode to the policy mirrored where the source's did not and the other way round
+    (``mirror_left``), so the one network solves both clusters. Written to a staging folder, then
+    renamed into place."""
+    from motions.clip import replace_folder, staging_folder
+    from pointing_task.registry import make_env_cfg
+
+    config = yaml.safe_load((source / "config.yaml").read_text())
+    config = {**config, "task": twin_task, "mirror_of": config["task"],
+              "env_cfg": {**config["env_cfg"], "cluster": make_env_cfg(twin_task).cluster}}
+    facts = json.loads((source / "train.json").read_text())
+    facts = {**facts, "task": twin_task, "mirror_of": facts["task"], "seconds": 0.0, "samples": 0}
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = staging_folder(dest)
+    try:
+        shutil.copy2(source / POLICY_FILE, tmp / POLICY_FILE)
+        (tmp / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        (tmp / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
+        replace_folder(tmp, dest)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = None, verbose: bool = False,
@@ -360,7 +394,7 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
     one task's) continues each unfinished policy from its newest checkpoint up to ``iterations`` in all:
     a policy that has them is kept as it is, one with no checkpoint yet starts."""
     root = Path(out) / exp["name"]
-    tasks = task_ids(exp)
+    tasks = trained_task_ids(exp)  # a mirror twin is written by its source's training
     if resume is None:
         return [train_task(exp, t, root / t, verbose=verbose, device=device) for t in tasks]
     resume = Path(resume)
@@ -370,6 +404,9 @@ def train_experiment(exp: dict, out: str | Path, resume: str | Path | None = Non
         raise ExperimentError(f"{resume}: no such run folder to resume")
     todo = [t for t in tasks if iterations_done(resume / t) < exp["iterations"]
             or not RunFolder(resume).is_finished([t])]
+    for t in tasks:  # killed between a policy and its twin: write the twin
+        if t not in todo and not RunFolder(resume).is_finished(task_ids(exp)):
+            write_twins(exp, t, resume / t)
     if not todo:
         raise ExperimentError(f"{resume}: every policy has trained the experiment's {exp['iterations']} iterations; "
                               f"--set iterations=N (the total) to train further")

@@ -99,6 +99,26 @@ class TargetClusters:
         d = np.linalg.norm(t[:, None, :] - self.train_targets[None], axis=-1)
         return self.partition(num_clusters).labels[np.argmin(d, axis=1)]
 
+    def mirror_partners(self, num_clusters: int | str = "natural", tol_m: float = 1e-6) -> np.ndarray | None:
+        """partner[k]: the cluster that holds the mirror image (y → −y) of every target of cluster k,
+        or None where the partition is not mirror-symmetric (a target's mirror is not a training
+        target, or one cluster's mirrors fall in two clusters). A self-symmetric cluster is its own
+        partner. Under ``mirror_left`` the policies of k and partner[k] solve the same problem
+        (:mod:`pointing_task.symmetry`), which ``mirror_clusters`` uses to train one of the two."""
+        labels = self.partition(num_clusters).labels
+        mirrored = self.train_targets * np.array([1.0, -1.0, 1.0])
+        d = np.linalg.norm(mirrored[:, None, :] - self.train_targets[None], axis=-1)
+        match = np.argmin(d, axis=1)
+        if np.any(d[np.arange(len(match)), match] > tol_m):
+            return None
+        partner = np.full(int(labels.max()) + 1, -1, dtype=np.int64)
+        for k in range(len(partner)):
+            images = np.unique(labels[match[labels == k]])
+            if len(images) != 1:
+                return None
+            partner[k] = images[0]
+        return partner if np.array_equal(partner[partner], np.arange(len(partner))) else None
+
 
 def _meanshift(targets: np.ndarray, bandwidth: float) -> np.ndarray:
     from sklearn.cluster import MeanShift

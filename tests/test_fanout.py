@@ -31,7 +31,7 @@ def test_jobs_layout_seeds_and_threads(tmp_path):
     assert [j.name for j in two] == ["seed0/Pointing-All-v0", "seed1/Pointing-All-v0"]
     pfnn8 = load_experiment(ROOT / "experiments" / "amp_pfnn_8.yaml")
     jobs = plan_jobs(pfnn8, tmp_path, seeds=3)
-    assert len(jobs) == 24 and len({j.run for j in jobs}) == 24
+    assert len(jobs) == 12 and len({j.run for j in jobs}) == 12  # 4 mirror pairs × 3 seeds (mirror_clusters)
     assert job_experiment(exp, two[1], threads=1)["seed"] == exp["seed"] + 1
     assert job_experiment(pfnn8, jobs[9], threads=1)["update_threads"] == 1 and pfnn8["update_threads"] == 2  # a copy
     assert job_experiment(pfnn8, jobs[9], threads=4)["update_threads"] == 2

@@ -460,16 +460,18 @@ def _training_table(metrics: dict, systems: list[str]) -> tuple | None:
     for name in systems:
         pol = metrics["systems"][name].get("about", {}).get("policies")
         if pol:
-            facts = list(pol.values())
+            facts = [f for f in pol.values() if "mirror_of" not in f]  # a mirror twin was not trained
+            twins = len(pol) - len(facts)
             commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
-            rows.append([name, str(len(facts)), *_training_cells(facts),
+            rows.append([name, f"{len(pol)}" + (f" ({twins} mirrored)" if twins else ""), *_training_cells(facts),
                          f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}",
                          commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
     if not rows:
         return None
     return ("Trained systems (how each was made)",
             ["system", "policies", "iterations", "kept", "samples", "D acc pol / exp", "train min", "commit"], rows,
-                    "Sums over the policies of each system (one per target cluster for the per-cluster variants). "
+                    "Sums over the policies of each system (one per target cluster for the per-cluster variants; "
+                    "\"mirrored\": clusters that use their mirror cluster's policy, mirror_clusters, counted once). "
                     "kept: the iteration (MoGlow: step) each policy keeps, its best validation (a range over "
                     "more than three policies). samples: env steps (AMP) or 6 s training windows drawn (MoGlow). "
                     "D acc: the discriminator's accuracy on policy / expert pairs around the kept iteration "
