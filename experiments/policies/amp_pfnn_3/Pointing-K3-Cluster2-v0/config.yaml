@@ -1,8 +1,9 @@
 experiment:
   name: amp_pfnn_3
   clusters: 3
+  mirror_clusters: false
   num_envs: 256
-  iterations: 1000
+  iterations: 2000
   seed: 0
   env:
     goal_gate: cap_latch
@@ -97,19 +98,23 @@ train_cfg:
   run_name: amp_pfnn_3
 env_cfg:
   embodiment: upper_body
-  dataset: /tmp/s13/wt/motions/synthetic
+  dataset: /work/main/motions/synthetic
   num_clusters: 3
   cluster: 2
   control_hz: 30.0
   target_box_m: 0.2
+  target_region_fraction: 0.0
   phase_input: true
   hand_input: true
   mirror_left: true
   aim_input: true
+  disc_target_input: false
   goal_gate: cap_latch
   rest_sigma_m: 0.25
   rest_after_point: true
+  rest_after_raise: false
   rest_progress: true
+  rest_settle_sigma_m: 0.0
   rest_before_raise: false
   trim_lead_in: true
   lead_in_keep_s: 0.1
