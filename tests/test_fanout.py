@@ -142,11 +142,11 @@ def test_main_pools_every_experiments_jobs_longest_first(tmp_path, monkeypatch):
     names = train_pooled([smoke, pfnn3, moglow, base], tmp_path, workers=2)
     assert names == ["smoke", "amp_pfnn_3", "amp_base"] and seen["workers"] == 2
     order = [(e["name"], j.task) for e, j, _ in seen["work"]]
-    assert pfnn3["iterations"] < base["iterations"]  # the recipe: 1400 for one policy, 1000 per cluster
-    assert order == [("amp_base", base_task) for base_task in [j.task for j in plan_jobs(base, tmp_path, 1)]] + \
-        [("amp_pfnn_3", j.task) for j in plan_jobs(pfnn3, tmp_path, 1)] + [("smoke", "Pointing-All-v0")]
+    assert pfnn3["iterations"] > base["iterations"] > smoke["iterations"]  # 2000 per cluster, 1400, 3
+    assert order == [("amp_pfnn_3", j.task) for j in plan_jobs(pfnn3, tmp_path, 1)] + \
+        [("amp_base", j.task) for j in plan_jobs(base, tmp_path, 1)] + [("smoke", "Pointing-All-v0")]
     assert not any(resume for _, _, resume in seen["work"])
-    assert seen["work"][1][1].run == tmp_path / "amp_pfnn_3" / "Pointing-K3-Cluster0-v0"
+    assert seen["work"][1][1].run == tmp_path / "amp_pfnn_3" / "Pointing-K3-Cluster1-v0"
 
 
 def test_main_train_two_experiments_on_two_workers(tmp_path):
