@@ -7,34 +7,40 @@ Cases, interleaved over repeats (median reported):
   the update is timed inside them: ``update_share`` is its part of the loop (learning), and 1 − ratio
   to env-only is everything beyond stepping (learning, the style reward, storage, bookkeeping).
 
+``--processes P`` (P > 1) measures the machine the way ``pointing train --workers P`` trains on it:
+P trainers side by side, each on ``cores / P`` threads (torch, the update and the physics), every
+case started in all of them at once; a case's rate is the sum of theirs (env-steps/s of the
+machine), and the update share is their median.
+
     python benchmarks/amp_throughput.py experiments/amp_pfnn_8.yaml [--task Pointing-K8-Cluster3-v0]
-        [--iterations 6] [--repeats 3] [--out FILE.json]
+        [--iterations 6] [--repeats 3] [--processes 1] [--out FILE.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
+import os
 import statistics
 import sys
 import time
 
 import torch
 
+CASES = ("env_only", "amp_train")
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("experiment")
-    parser.add_argument("--task", default="Pointing-K8-Cluster3-v0")
-    parser.add_argument("--iterations", type=int, default=6)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--set", action="append", default=[])
-    parser.add_argument("--out")
-    args = parser.parse_args(argv)
+
+def measure(args, threads: int, barrier=None) -> dict:
+    """{case: [env-steps/s per repeat]} and "update_share": [per repeat] of one trainer on
+    ``threads`` threads; with a barrier, each case starts when every process is ready for it."""
     torch.set_num_threads(1)
-    from common import amp_runner, write_json
+    sets = list(args.set)
+    if args.processes > 1:  # as experiments.fanout gives each worker its share of the cores
+        sets += [f"env.nthread={threads}", f"update_threads={threads}"]
+    from common import amp_runner
     from experiments.train import learn_more
 
-    exp, env, runner = amp_runner(args.experiment, args.task, args.set)
+    exp, env, runner = amp_runner(args.experiment, args.task, sets)
     steps = exp["runner"]["num_steps_per_env"]
     policy = runner.get_inference_policy()
 
@@ -59,24 +65,82 @@ def main(argv=None) -> int:
         update_seconds.append(0.0)
         learn_more(runner, args.iterations, continuing=True)
 
-    rates = {"env_only": [], "amp_train": []}
-    update_share = []
+    out = {"env_only": [], "amp_train": [], "update_share": [], "num_envs": exp["num_envs"], "name": exp["name"]}
     for rep in range(args.repeats):
         for name, fn in (("env_only", env_only), ("amp_train", amp_train)):
+            if barrier is not None:
+                barrier.wait()
             t = time.perf_counter()
             fn()
             seconds = time.perf_counter() - t
-            rates[name].append(args.iterations * steps * exp["num_envs"] / seconds)
+            out[name].append(args.iterations * steps * exp["num_envs"] / seconds)
             if name == "amp_train":
-                update_share.append(update_seconds[-1] / seconds)
-        print(f"repeat {rep + 1}: " + ", ".join(f"{k} {v[-1]:,.0f}" for k, v in rates.items()), file=sys.stderr)
-    result = {k: statistics.median(v) for k, v in rates.items()}
+                out["update_share"].append(update_seconds[-1] / seconds)
+        if barrier is None:
+            print(f"repeat {rep + 1}: " + ", ".join(f"{k} {out[k][-1]:,.0f}" for k in CASES), file=sys.stderr)
+    return out
+
+
+def _worker(args, threads, barrier, queue) -> None:
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    try:
+        queue.put(measure(args, threads, barrier))
+    except BaseException as e:  # the parent reports it; the barrier is broken so the others stop too
+        barrier.abort()
+        queue.put({"error": f"{type(e).__name__}: {e}"})
+
+
+def measure_processes(args) -> dict:
+    """The per-repeat sums over ``args.processes`` side-by-side trainers (module docstring)."""
+    cores = os.cpu_count() or 1
+    threads = max(1, cores // args.processes)
+    ctx = mp.get_context("spawn")
+    barrier, queue = ctx.Barrier(args.processes), ctx.Queue()
+    procs = [ctx.Process(target=_worker, args=(args, threads, barrier, queue)) for _ in range(args.processes)]
+    for p in procs:
+        p.start()
+    results = [queue.get() for _ in procs]
+    for p in procs:
+        p.join()
+    errors = [r["error"] for r in results if "error" in r]
+    if errors:
+        raise SystemExit(f"amp_throughput: a trainer failed: {errors[0]}")
+    out = {k: [sum(r[k][i] for r in results) for i in range(args.repeats)] for k in CASES}
+    out["update_share"] = [s for r in results for s in r["update_share"]]
+    out["num_envs"], out["name"], out["threads_each"] = results[0]["num_envs"], results[0]["name"], threads
+    for i in range(args.repeats):
+        print(f"repeat {i + 1}: " + ", ".join(f"{k} {out[k][i]:,.0f}" for k in CASES)
+              + f" (sum of {args.processes} trainers)", file=sys.stderr)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("experiment")
+    parser.add_argument("--task", default="Pointing-K8-Cluster3-v0")
+    parser.add_argument("--iterations", type=int, default=6)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--processes", type=int, default=1,
+                        help="trainers side by side, cores/P threads each, as `pointing train --workers P` (default 1)")
+    parser.add_argument("--set", action="append", default=[])
+    parser.add_argument("--out")
+    args = parser.parse_args(argv)
+    if args.processes < 1 or args.iterations < 1 or args.repeats < 1:
+        parser.error("--processes, --iterations and --repeats must be at least 1")
+    from common import write_json
+
+    runs = measure(args, torch.get_num_threads()) if args.processes == 1 else measure_processes(args)
+    result = {k: statistics.median(runs[k]) for k in CASES}
     result["ratio"] = result["amp_train"] / result["env_only"]
-    result["update_share"] = statistics.median(update_share)
+    result["update_share"] = statistics.median(runs["update_share"])
+    result["processes"] = args.processes
+    where = f"{runs['name']} on {args.task}, {runs['num_envs']} envs" + (
+        f" per trainer, {args.processes} trainers side by side ({runs['threads_each']} thread(s) each)"
+        if args.processes > 1 else "")
     print(f"env-only {result['env_only']:,.0f} env-steps/s, AMP training {result['amp_train']:,.0f} env-steps/s; "
           f"learning (the PPO and discriminator update) takes {100 * result['update_share']:.0f}% of the time, and "
           f"everything beyond stepping the env with the policy {100 * (1 - result['ratio']):.0f}% (the style reward, "
-          f"storage, bookkeeping too); {exp['name']} on {args.task}, {exp['num_envs']} envs")
+          f"storage, bookkeeping too); {where}")
     if args.out:
         write_json(args.out, {"args": vars(args), **result})
     return 0

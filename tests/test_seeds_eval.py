@@ -37,6 +37,24 @@ def test_the_aggregate_is_the_seeds_mean_with_intervals_over_seeds():
     assert summary["about"]["seeds"] == ["x@seed0", "x@seed1"] and summary["about"]["seed_runs"] == ["r/seed0", "r/seed1"]
     assert table["measures"]["grid r_pt"]["values"] == [0.5, 0.6]
     assert table["measures"]["grid r_pt"]["sd"] == pytest.approx(np.std([0.5, 0.6], ddof=1))
+    assert summary["about"]["seed_policies"] == [{}, {}]  # neither seed recorded policies here
+
+
+def test_the_training_table_counts_every_seeds_policies_and_a_twin_once():
+    from pointing_task.evaluation.report import _training_table
+
+    def policy(seconds, kept):
+        return {"iterations": 100, "kept_iteration": kept, "samples": 1_000_000, "seconds": seconds, "commit": "abc"}
+
+    twin = {"iterations": 100, "kept_iteration": 99, "samples": 0, "seconds": 0, "mirror_of": "A", "commit": "abc"}
+    seeds = [{"A": policy(60, 99), "B": twin}, {"A": policy(120, 49), "B": twin}]
+    metrics = {"systems": {"x": {"about": {"policies": seeds[0], "seed_policies": seeds}},
+                           "y": {"about": {"policies": seeds[0]}}}}
+    _, header, rows, _ = _training_table(metrics, ["x", "y"])
+    x, y = (dict(zip(header, r)) for r in rows)
+    assert x["policies"] == "2 (1 mirrored) × 2 seeds" and y["policies"] == "2 (1 mirrored)"
+    assert x["iterations"] == "200" and x["kept"] == "99/49" and x["samples"] == "2.0 M" and x["train min"] == "3"
+    assert y["iterations"] == "100" and y["kept"] == "99" and y["train min"] == "1"
 
 
 def test_a_two_seed_run_is_evaluated_and_reported_over_its_seeds(tmp_path):

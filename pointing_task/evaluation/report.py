@@ -458,12 +458,15 @@ def _training_table(metrics: dict, systems: list[str]) -> tuple | None:
     samples, discriminator, time."""
     rows = []
     for name in systems:
-        pol = metrics["systems"][name].get("about", {}).get("policies")
+        about = metrics["systems"][name].get("about", {})
+        pol = about.get("policies")
         if pol:
-            facts = [f for f in pol.values() if "mirror_of" not in f]  # a mirror twin was not trained
-            twins = len(pol) - len(facts)
+            per_seed = about.get("seed_policies") or [pol]  # a multi-seed system: every seed's policies
+            facts = [f for seed in per_seed for f in seed.values() if "mirror_of" not in f]  # a twin was not trained
+            twins = len(pol) - sum("mirror_of" not in f for f in pol.values())
             commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
-            rows.append([name, f"{len(pol)}" + (f" ({twins} mirrored)" if twins else ""), *_training_cells(facts),
+            count = f"{len(pol)}" + (f" ({twins} mirrored)" if twins else "")
+            rows.append([name, count + (f" × {len(per_seed)} seeds" if len(per_seed) > 1 else ""), *_training_cells(facts),
                          f"{sum(f.get('seconds', 0) for f in facts) / 60:.0f}",
                          commits[0] + (f" (+{len(commits) - 1})" if len(commits) > 1 else "")])
     if not rows:
@@ -471,7 +474,8 @@ def _training_table(metrics: dict, systems: list[str]) -> tuple | None:
     return ("Trained systems (how each was made)",
             ["system", "policies", "iterations", "kept", "samples", "D acc pol / exp", "train min", "commit"], rows,
                     "Sums over the policies of each system (one per target cluster for the per-cluster variants; "
-                    "\"mirrored\": clusters that use their mirror cluster's policy, mirror_clusters, counted once). "
+                    "\"mirrored\": clusters that use their mirror cluster's policy, mirror_clusters, counted once; "
+                    "\"× N seeds\": every seed's policies). "
                     "kept: the iteration (MoGlow: step) each policy keeps, its best validation (a range over "
                     "more than three policies). samples: env steps (AMP) or 6 s training windows drawn (MoGlow). "
                     "D acc: the discriminator's accuracy on policy / expert pairs around the kept iteration "

@@ -88,7 +88,8 @@ def aggregate(name: str, summaries: dict[str, dict], seed_names: list[str]) -> t
     trees = [summaries[n] for n in seed_names]
     summary = _mean_tree(trees)
     summary["about"] = {**copy.deepcopy(trees[0].get("about", {})), "seeds": seed_names,
-                        "seed_runs": [t.get("about", {}).get("run") for t in trees]}
+                        "seed_runs": [t.get("about", {}).get("run") for t in trees],
+                        "seed_policies": [copy.deepcopy(t.get("about", {}).get("policies", {})) for t in trees]}
     table = {}
     for label, path in HEADLINES.items():
         try:
