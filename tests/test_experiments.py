@@ -237,6 +237,9 @@ def test_main_job_loads_the_shipped_policies_and_reports(tmp_path):
     about = metrics["systems"]["amp_pfnn_8"]["about"]
     shipped_recipe = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_pfnn_8.yaml")["iterations"]
     assert len(about["policies"]) == 8 and all(f["iterations"] == shipped_recipe for f in about["policies"].values())
+    # amp_pfnn_8 ships 3 seeds (session 18): reported as their mean, each seed's run and policies recorded
+    assert about["seeds"] == [f"amp_pfnn_8@seed{k}" for k in range(3)] and len(about["seed_policies"]) == 3
+    assert len(metrics["seeds"]["amp_pfnn_8"]["measures"]["grid r_pt"]["values"]) == 3
     assert (tmp_path / "report.pdf").stat().st_size > 10_000
 
 
