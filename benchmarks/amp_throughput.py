@@ -30,12 +30,17 @@ import torch
 CASES = ("env_only", "amp_train")
 
 
-def measure(args, threads: int, barrier=None) -> dict:
-    """{case: [env-steps/s per repeat]} and "update_share": [per repeat] of one trainer on
-    ``threads`` threads; with a barrier, each case starts when every process is ready for it."""
+def _repeat_line(out: dict, i: int) -> str:
+    return f"repeat {i + 1}: " + ", ".join(f"{k} {out[k][i]:,.0f}" for k in CASES)
+
+
+def measure(args, threads: int | None = None, barrier=None) -> dict:
+    """{case: [env-steps/s per repeat]} and "update_share": [per repeat] of one trainer, on the
+    experiment's threads or on ``threads``; with a barrier, each case starts when every process is
+    ready for it."""
     torch.set_num_threads(1)
     sets = list(args.set)
-    if args.processes > 1:  # as experiments.fanout gives each worker its share of the cores
+    if threads is not None:  # as experiments.fanout gives each worker its share of the cores
         sets += [f"env.nthread={threads}", f"update_threads={threads}"]
     from common import amp_runner
     from experiments.train import learn_more
@@ -77,7 +82,7 @@ def measure(args, threads: int, barrier=None) -> dict:
             if name == "amp_train":
                 out["update_share"].append(update_seconds[-1] / seconds)
         if barrier is None:
-            print(f"repeat {rep + 1}: " + ", ".join(f"{k} {out[k][-1]:,.0f}" for k in CASES), file=sys.stderr)
+            print(_repeat_line(out, rep), file=sys.stderr)
     return out
 
 
@@ -109,8 +114,7 @@ def measure_processes(args) -> dict:
     out["update_share"] = [s for r in results for s in r["update_share"]]
     out["num_envs"], out["name"], out["threads_each"] = results[0]["num_envs"], results[0]["name"], threads
     for i in range(args.repeats):
-        print(f"repeat {i + 1}: " + ", ".join(f"{k} {out[k][i]:,.0f}" for k in CASES)
-              + f" (sum of {args.processes} trainers)", file=sys.stderr)
+        print(_repeat_line(out, i) + f" (sum of {args.processes} trainers)", file=sys.stderr)
     return out
 
 
@@ -129,7 +133,7 @@ def main(argv=None) -> int:
         parser.error("--processes, --iterations and --repeats must be at least 1")
     from common import write_json
 
-    runs = measure(args, torch.get_num_threads()) if args.processes == 1 else measure_processes(args)
+    runs = measure(args) if args.processes == 1 else measure_processes(args)
     result = {k: statistics.median(runs[k]) for k in CASES}
     result["ratio"] = result["amp_train"] / result["env_only"]
     result["update_share"] = statistics.median(runs["update_share"])

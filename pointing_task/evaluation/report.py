@@ -463,7 +463,7 @@ def _training_table(metrics: dict, systems: list[str]) -> tuple | None:
         if pol:
             per_seed = about.get("seed_policies") or [pol]  # a multi-seed system: every seed's policies
             facts = [f for seed in per_seed for f in seed.values() if "mirror_of" not in f]  # a twin was not trained
-            twins = len(pol) - sum("mirror_of" not in f for f in pol.values())
+            twins = sum("mirror_of" in f for f in pol.values())
             commits = sorted({str(f.get("commit", "?"))[:8] for f in facts})
             count = f"{len(pol)}" + (f" ({twins} mirrored)" if twins else "")
             rows.append([name, count + (f" × {len(per_seed)} seeds" if len(per_seed) > 1 else ""), *_training_cells(facts),
