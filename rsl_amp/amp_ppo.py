@@ -7,7 +7,8 @@
 
 Per step: r = w_G · r_env + w_I · r_I, r_I = −log(max(1 − D, 1e−4)) × scale with D = sigmoid(logit)
 (BCE), or max(0, 1 − ¼ (logit − 1)²) × scale (LSGAN); r_I of a rollout is computed in one batched
-pass before the returns. Per update, after PPO's epochs:
+pass before the returns, and so are the critic's values (``batched_values``: nothing they depend on
+changes during a rollout). Both Adams are fused (``fused_adam``). Per update, after PPO's epochs:
 ``disc_steps`` discriminator steps on ``batch_size`` policy rows (half this rollout, half the replay
 buffer) and ``batch_size`` expert rows: loss (BCE or LSGAN) + gradient penalty on expert inputs +
 logit regularisation + weight decay, with its own Adam; the inputs are normalised by a running
@@ -39,11 +40,16 @@ class AMPPPO(PPO):
         dim = 2 * cfg.amp_dim
         self.discriminator = make_discriminator(cfg).to(self.device)
         self.amp_normalizer = EmpiricalNormalization(dim).to(self.device)
-        self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=cfg.learning_rate)
+        fused = {"fused": True} if cfg.fused_adam else {}
+        self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=cfg.learning_rate, **fused)
+        if cfg.fused_adam and type(self.optimizer) is torch.optim.Adam:  # PPO's, as rsl-rl built it
+            self.optimizer = torch.optim.Adam(self.optimizer.param_groups[0]["params"], lr=self.learning_rate, fused=True)
+        self._batched_values = cfg.batched_values and not (self.actor.is_recurrent or self.critic.is_recurrent)
         steps, envs = storage.num_transitions_per_env, storage.num_envs
         # allocated here, outside inference mode (the rollout runs inside it)
         self._rollout_pairs = torch.zeros(steps, envs, dim, device=self.device)
         self._rollout_phase = torch.zeros(steps, envs, device=self.device)
+        self._rollout_time_outs = torch.zeros(steps, envs, device=self.device)
         self.replay = ReplayBuffer(cfg.replay_size, dim, self.device)
         self.expert = None
         """Callable n → (pairs, phases) of expert transitions (the env's ``sample_expert_amp``)."""
@@ -77,6 +83,28 @@ class AMPPPO(PPO):
             r = -torch.log(torch.clamp(1.0 - torch.sigmoid(logits), min=1e-4))
         return r * self.amp_cfg.reward_scale
 
+    def act(self, obs):
+        """PPO's ``act``; with ``batched_values`` without the critic (its values come in one pass in
+        :meth:`compute_returns`)."""
+        if not self._batched_values:
+            return super().act(obs)
+        t = self.transition
+        t.hidden_states = (None, None)  # feed-forward models only
+        t.actions = self.actor(obs, stochastic_output=True).detach()
+        t.values = self._no_values(t.actions.shape[0])
+        t.actions_log_prob = self.actor.get_output_log_prob(t.actions).detach()
+        t.distribution_params = tuple(p.detach() for p in self.actor.output_distribution_params)
+        t.observations = obs
+        return t.actions
+
+    def _no_values(self, n: int) -> torch.Tensor:
+        """(n, 1) zeros for the transition's values: rsl-rl's time-out bootstrap then adds nothing; it
+        is added with the real values in :meth:`compute_returns`."""
+        if getattr(self, "_zeros", None) is None or self._zeros.shape[0] != n:
+            with torch.inference_mode(False):
+                self._zeros = torch.zeros(n, 1, device=self.device)
+        return self._zeros
+
     def process_env_step(self, obs, rewards, dones, extras) -> None:
         """Store the step with w_G · r_env; the style part is added for the whole rollout at once in
         :meth:`compute_returns` (the discriminator and its normaliser do not change during a rollout,
@@ -84,6 +112,9 @@ class AMPPPO(PPO):
         step = self.storage.step  # before super() advances it
         self._rollout_pairs[step].copy_(extras["amp_obs"].to(self.device))
         self._rollout_phase[step].copy_(extras["amp_phase"].to(self.device))
+        if self._batched_values:
+            time_outs = extras.get("time_outs")
+            self._rollout_time_outs[step].copy_(time_outs.to(self.device) if time_outs is not None else 0.0)
         self._task_sum += rewards.mean()
         self._count += 1
         log = extras.setdefault("log", {})
@@ -92,10 +123,16 @@ class AMPPPO(PPO):
         super().process_env_step(obs, self.amp_cfg.task_reward_weight * rewards, dones, extras)
 
     def compute_returns(self, obs) -> None:
-        """Add w_I · r_I of every stored step (one discriminator pass over the rollout), then PPO's returns."""
-        steps = self.storage.step
+        """With ``batched_values``, the critic's values of every stored step (one pass) and rsl-rl's
+        time-out bootstrap r += γ·V(s_t) with them; add w_I · r_I of every stored step (one
+        discriminator pass over the rollout); then PPO's returns."""
+        steps, st = self.storage.step, self.storage
         pairs = self._rollout_pairs[:steps].reshape(-1, self._rollout_pairs.shape[-1])
         with self._threads():  # one large pass: the update's threads pay off here too
+            if self._batched_values:
+                values = self.critic(st.observations[:steps].flatten(0, 1)).detach().reshape(steps, -1, 1)
+                st.values[:steps].copy_(values)
+                st.rewards[:steps] += self.gamma * values * self._rollout_time_outs[:steps].unsqueeze(-1)
             style = self.style_reward(pairs, self._rollout_phase[:steps].reshape(-1)).reshape(steps, -1)
         self.storage.rewards[:steps] += self.amp_cfg.style_reward_weight * style.unsqueeze(-1)
         self._style_sum += style.mean() * steps

@@ -51,6 +51,13 @@ class AMPConfig:
     """Control weight sets of the phase-functioned discriminator."""
     pfnn_cyclic: bool = False
     """Cyclic phase blending (locomotion PFNN); pointing uses clamped (see rsl_amp.discriminator)."""
+    batched_values: bool = True
+    """Compute the critic's values V(s_t) of a rollout in one pass before the returns, on the update's
+    threads, instead of one pass per step in ``act`` (the critic and its normaliser do not change during
+    a rollout, so the values are the same; feed-forward critics only). False: rsl-rl's per-step values."""
+    fused_adam: bool = True
+    """Adam (PPO's, when its optimizer is Adam, and the discriminator's) as the fused implementation:
+    one kernel over all parameters per step; the same update rule. False: torch's per-tensor Adam."""
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "AMPConfig":

@@ -199,3 +199,29 @@ def test_the_trainer_uses_the_seam_not_a_wrapper():
     assert "update" not in vars(runner.alg)  # the method itself is untouched
     runner.learn(2)
     assert len(ticks) == 2 and "amp_acc_policy" in record
+
+
+def _trained_actor(steps: int = 3, **amp) -> tuple[torch.Tensor, OnPolicyRunner]:
+    torch.manual_seed(0)
+    cfg = _cfg()
+    cfg["algorithm"]["amp_cfg"].update(amp)
+    runner = OnPolicyRunner(DummyAMPEnv(), cfg, log_dir=None, device="cpu")
+    runner.learn(steps)  # 24 steps: the dummy's episodes time out at 20, so the time-out bootstrap is used
+    return torch.cat([p.detach().flatten() for p in runner.alg.actor.parameters()]), runner
+
+
+def test_batched_values_train_the_same_policy_as_per_step_values():
+    per_step, _ = _trained_actor(batched_values=False, fused_adam=False)
+    batched, runner = _trained_actor(batched_values=True, fused_adam=False)
+    torch.testing.assert_close(batched, per_step, rtol=0.0, atol=1e-6)
+    with torch.inference_mode():
+        runner.alg.act(runner.env.get_observations())
+    assert not runner.alg.transition.values.any()  # act left the critic to compute_returns
+
+
+def test_fused_adam_is_adam():
+    unfused, _ = _trained_actor(batched_values=True, fused_adam=False)
+    fused, runner = _trained_actor(batched_values=True, fused_adam=True)
+    assert runner.alg.optimizer.defaults["fused"] and runner.alg.disc_optimizer.defaults["fused"]
+    torch.testing.assert_close(fused, unfused, rtol=0.0, atol=1e-5)  # the same update rule, other rounding
+    assert not torch.equal(fused, _trained_actor(steps=2)[0])  # and it trained
