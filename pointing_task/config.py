@@ -208,6 +208,12 @@ class PointingEnvCfg:
     """> 0: subtract this × (‖a_t − a_t−1‖² + ‖a_t − 2a_t−1 + a_t−2‖²) from r_G (clipped actions;
     the second difference is exactly the period-2 chatter at the control rate). The action history
     starts at the action that reproduces the start pose, so a reset pays nothing."""
+    overspeed_weight: float = 0.0
+    """> 0: subtract this × max(0, v − v_clips)² (v in m/s) from r_G, where v is the pointing wrist's
+    speed over the control step and v_clips the fastest the task's clips' pointing wrists move over
+    one control step (``PointingEnv.wrist_speed_limit_mps``). Ours (session 19): the one-policy
+    variant's seeds raise at up to 1.5× the clips' fastest in the first 0.3 s, beyond what the
+    discriminator stops; no clip moves faster, so a clip-like gesture pays nothing. 0: off."""
     nthread: int = 0
     """Physics threads of ``mujoco.batch`` (0: all CPUs)."""
     seed: int = 0
@@ -271,6 +277,8 @@ class PointingEnvCfg:
             bad("action_scale", "must be in (0, 4]")
         if not (0.0 <= self.action_rate_weight < math.inf):
             bad("action_rate_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.overspeed_weight < math.inf):
+            bad("overspeed_weight", "must be a finite number ≥ 0")
         if self.nthread < 0:
             bad("nthread", "must be ≥ 0")
         return self

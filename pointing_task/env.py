@@ -44,6 +44,16 @@ from pointing_task.observations import CRITIC_EXTRA, observation_layout
 from pointing_task.symmetry import action_mirror, mirror_actions, observation_mirror
 
 
+def _control_step_speed(clip, control_hz: float) -> float:
+    """The fastest the clip's pointing wrist moves over one control step (1/control_hz s), m/s: its
+    keypoints resampled at the control rate, forward differences (as the evaluation measures it)."""
+    wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+    t = np.arange(len(wrist)) / clip.fps
+    at = np.arange(0.0, t[-1] + 1e-9, 1.0 / control_hz)
+    resampled = np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
+    return float(np.linalg.norm(np.diff(resampled, axis=0), axis=1).max() * control_hz) if len(at) > 1 else 0.0
+
+
 def _manifest_mtime(root: str) -> int:
     return (Path(root) / MANIFEST).stat().st_mtime_ns if (Path(root) / MANIFEST).is_file() else 0
 
@@ -152,6 +162,9 @@ class PointingVecEnv(VecEnv):
             for c, rest in zip(self.library.clips, self._rest_wrist)])
         self._clip_right = np.array([h == "right" for h in self.library.hands])
         self._hand_sign = np.where(self._clip_right, 1.0, -1.0)
+        self.wrist_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz) for c in self.library.clips)
+        """The fastest any of the task's clips moves its pointing wrist over one control step, m/s
+        (``overspeed_weight``)."""
         return train
 
     def _init_model(self, cfg: PointingEnvCfg, train: list) -> tuple:
@@ -412,6 +425,8 @@ class PointingVecEnv(VecEnv):
         if cfg.mirror_left:  # the policy acted in the mirrored frame of its left-hand episodes
             rows = np.flatnonzero(~self._clip_right[self._clip])
             a[rows] = mirror_actions(a[rows], self._act_offset, self._act_scale, *self._act_mirror, cfg.action_clip)
+        if cfg.overspeed_weight > 0:  # the pointing wrist before the step (site_xpos is current)
+            wrist_before = self._site_xpos[self._all_rows, self._wrist[self._clip_right[self._clip].astype(np.int64)]]
         kernels.apply_actions(a, float(cfg.action_clip), self._act_offset,
                               self._act_scale, self._act_lo, self._act_hi, self._ctrl, self._action_prev,
                               self._action_before, self._action_rate)
@@ -428,6 +443,12 @@ class PointingVecEnv(VecEnv):
         blown = o["blown"]
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference
             o["goal"] -= np.where(blown, 0.0, cfg.action_rate_weight * self._action_rate)
+        if cfg.overspeed_weight > 0:  # faster than any clip's pointing wrist moves
+            after = self._site_xpos[self._all_rows, self._wrist[self._clip_right[self._clip].astype(np.int64)]]
+            speed = np.linalg.norm(after - wrist_before, axis=1) / self.step_dt
+            excess = np.maximum(speed - self.wrist_speed_limit_mps, 0.0)
+            self._overspeed = excess
+            o["goal"] -= np.where(blown, 0.0, cfg.overspeed_weight * excess * excess)
         if self._stats.blowups:  # keep NaNs and garbage out of the observations; the caller resets the env
             ids = np.flatnonzero(blown)
             self._qpos[ids] = self.model.qpos0
@@ -462,6 +483,8 @@ class PointingVecEnv(VecEnv):
         stats = self._stats
         log = {"/env/goal_reward": float(stats.mean_goal_reward), "/env/blowups": float(stats.blowups),
                "/env/falls": float(stats.falls), "/env/action_rate": float(self._action_rate.mean())}
+        if self.cfg.overspeed_weight > 0:
+            log["/env/overspeed_mps"] = float(self._overspeed.mean())
         if not math.isnan(stats.mean_angle_deg):
             log["/env/pointing_angle_deg"] = float(stats.mean_angle_deg)
         extras = {

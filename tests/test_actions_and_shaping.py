@@ -176,3 +176,36 @@ def test_hand_choice_follows_the_data():
 def test_bad_action_and_shaping_settings_name_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         make_vec_env("Pointing-All-v0", 1, **{field: value})
+
+
+def test_overspeed_penalty_by_hand():
+    base = make_vec_env("Pointing-All-v0", 6, seed=0, **REST)
+    fast = make_vec_env("Pointing-All-v0", 6, seed=0, overspeed_weight=0.5, **REST)
+    # the limit is the fastest clip's pointing wrist over one control step, forward differences at 30 Hz
+    speeds = []
+    for c in fast.library.clips:
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        step = int(round(c.fps / fast.cfg.control_hz))  # the clips are at a multiple of the control rate
+        speeds.append(np.linalg.norm(w[step::step] - w[:-step:step], axis=1).max() * fast.cfg.control_hz)
+    assert fast.wrist_speed_limit_mps == pytest.approx(max(speeds), rel=1e-9)
+    assert 1.0 < fast.wrist_speed_limit_mps < 3.0
+    gen = torch.Generator().manual_seed(0)
+    paid = 0
+    for _ in range(12):
+        hand = fast._clip_right[fast._clip].astype(np.int64)
+        before = fast._site_xpos[np.arange(6), fast._wrist[hand]].copy()
+        a = torch.where(torch.rand(6, base.num_actions, generator=gen) < 0.5, -1.0, 1.0)  # bang-bang: fast
+        _, r, _, _ = base.step(a)
+        _, r_fast, _, _ = fast.step(a)
+        after = fast._site_xpos[np.arange(6), fast._wrist[hand]]
+        v = np.linalg.norm(after - before, axis=1) / fast.step_dt
+        expected = 0.5 * np.maximum(v - fast.wrist_speed_limit_mps, 0.0) ** 2
+        live = fast._steps > 0  # (a reset moves the wrist to the new start pose after the step)
+        np.testing.assert_allclose((r - r_fast).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        paid += int((expected[live] > 0).sum())
+    assert paid > 0  # full-range actions move some wrists faster than any clip does
+    still = make_vec_env("Pointing-All-v0", 4, seed=0, overspeed_weight=0.5, **REST)
+    plain = make_vec_env("Pointing-All-v0", 4, seed=0, **REST)
+    zero = torch.zeros(4, still.num_actions)
+    for _ in range(5):  # a = 0 holds the rest pose: nothing to pay
+        torch.testing.assert_close(still.step(zero)[1], plain.step(zero)[1])
