@@ -158,6 +158,12 @@ class MotionLibrary:
             key_pos=lerp(self._key_pos),
         )
 
+    def key_velocity(self, clip_ids: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """(n, K, 3) velocities of the key keypoints (:attr:`key_names`) at times (seconds): the
+        forward difference over the clip frame that holds each time, m/s (0 on a clip's last frame)."""
+        a, b, _ = self._frames(clip_ids, times)
+        return (self._key_pos[b] - self._key_pos[a]) * self.clip_fps[np.asarray(clip_ids)][:, None, None]
+
     def joint_state(self, clip_ids: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(n, D) interpolated hinge angles and velocities: the part of :meth:`state` a reset of a
         welded-root character needs (cheaper)."""

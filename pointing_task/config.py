@@ -214,6 +214,13 @@ class PointingEnvCfg:
     one control step (``PointingEnv.wrist_speed_limit_mps``). Ours (session 19): the one-policy
     variant's seeds raise at up to 1.5× the clips' fastest in the first 0.3 s, beyond what the
     discriminator stops; no clip moves faster, so a clip-like gesture pays nothing. 0: off."""
+    overaccel_weight: float = 0.0
+    """> 0: subtract this × max(0, α − α_clips)² (α in m/s²) from r_G, where α is the change of the
+    pointing wrist's velocity over the control step, per second, and α_clips the largest any of the
+    task's clips shows at the control rate (``PointingEnv.wrist_accel_limit_mps2``); the velocity
+    before an episode's first step is its clip's there. Ours (session 19): the one-policy variant kicks
+    its wrist from rest to ~1.9 m/s in the first control step (~57 m/s²; the clips at most ~12.5).
+    0: off."""
     nthread: int = 0
     """Physics threads of ``mujoco.batch`` (0: all CPUs)."""
     seed: int = 0
@@ -279,6 +286,8 @@ class PointingEnvCfg:
             bad("action_rate_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.overspeed_weight < math.inf):
             bad("overspeed_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.overaccel_weight < math.inf):
+            bad("overaccel_weight", "must be a finite number ≥ 0")
         if self.nthread < 0:
             bad("nthread", "must be ≥ 0")
         return self

@@ -54,6 +54,16 @@ def _control_step_speed(clip, control_hz: float) -> float:
     return float(np.linalg.norm(np.diff(resampled, axis=0), axis=1).max() * control_hz) if len(at) > 1 else 0.0
 
 
+def _control_step_accel(clip, control_hz: float) -> float:
+    """The largest change of the clip's pointing-wrist velocity over one control step, per second
+    (m/s²): its keypoints resampled at the control rate, second differences."""
+    wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+    t = np.arange(len(wrist)) / clip.fps
+    at = np.arange(0.0, t[-1] + 1e-9, 1.0 / control_hz)
+    resampled = np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
+    return float(np.linalg.norm(np.diff(resampled, 2, axis=0), axis=1).max() * control_hz ** 2) if len(at) > 2 else 0.0
+
+
 def _manifest_mtime(root: str) -> int:
     return (Path(root) / MANIFEST).stat().st_mtime_ns if (Path(root) / MANIFEST).is_file() else 0
 
@@ -165,6 +175,10 @@ class PointingVecEnv(VecEnv):
         self.wrist_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz) for c in self.library.clips)
         """The fastest any of the task's clips moves its pointing wrist over one control step, m/s
         (``overspeed_weight``)."""
+        self.wrist_accel_limit_mps2 = max(_control_step_accel(c, cfg.control_hz) for c in self.library.clips)
+        """The largest change of velocity per second any of the task's clips shows in its pointing
+        wrist at the control rate, m/s² (``overaccel_weight``)."""
+        self._wrist_key = np.array([self.library.key_names.index(f"{h}_wrist") for h in ("left", "right")])
         return train
 
     def _init_model(self, cfg: PointingEnvCfg, train: list) -> tuple:
@@ -235,6 +249,9 @@ class PointingVecEnv(VecEnv):
         self._action_prev = np.zeros((n, m.nu))
         self._action_before = np.zeros((n, m.nu))
         self._action_rate = np.zeros(n)
+        self._wrist_velocity = np.zeros((n, 3))  # the pointing wrist's over the last control step (overaccel)
+        self._overspeed = np.zeros(n)
+        self._overaccel = np.zeros(n)
         self._amp = np.zeros((n, self._amp_width), dtype=np.float32)  # the kernel's φ(s), no target
         self._all_rows = np.arange(n)
         self._phase_buf = np.zeros(n, dtype=np.float32)  # phase of the last observation (s_t of the next step)
@@ -352,6 +369,9 @@ class PointingVecEnv(VecEnv):
         start_action = np.clip((start_ctrl - self._act_offset) / self._act_scale, -clip, clip)
         self._action_prev[ids] = start_action
         self._action_before[ids] = start_action
+        if self.cfg.overaccel_weight > 0:  # the wrist moves as its clip does there (the sim starts at its qvel)
+            key = self._wrist_key[self._clip_right[clip_ids].astype(np.int64)]
+            self._wrist_velocity[ids] = lib.key_velocity(clip_ids, times)[np.arange(k), key]
         self._mocap[ids, self._target_mocap] = targets
         b.forward(ids=ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
         self._clip[ids] = clip_ids
@@ -425,7 +445,8 @@ class PointingVecEnv(VecEnv):
         if cfg.mirror_left:  # the policy acted in the mirrored frame of its left-hand episodes
             rows = np.flatnonzero(~self._clip_right[self._clip])
             a[rows] = mirror_actions(a[rows], self._act_offset, self._act_scale, *self._act_mirror, cfg.action_clip)
-        if cfg.overspeed_weight > 0:  # the pointing wrist before the step (site_xpos is current)
+        moves = cfg.overspeed_weight > 0 or cfg.overaccel_weight > 0
+        if moves:  # the pointing wrist before the step (site_xpos is current)
             wrist_before = self._site_xpos[self._all_rows, self._wrist[self._clip_right[self._clip].astype(np.int64)]]
         kernels.apply_actions(a, float(cfg.action_clip), self._act_offset,
                               self._act_scale, self._act_lo, self._act_hi, self._ctrl, self._action_prev,
@@ -443,12 +464,17 @@ class PointingVecEnv(VecEnv):
         blown = o["blown"]
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference
             o["goal"] -= np.where(blown, 0.0, cfg.action_rate_weight * self._action_rate)
-        if cfg.overspeed_weight > 0:  # faster than any clip's pointing wrist moves
+        if moves:  # faster, or changing speed faster, than any clip's pointing wrist does
             after = self._site_xpos[self._all_rows, self._wrist[self._clip_right[self._clip].astype(np.int64)]]
-            speed = np.linalg.norm(after - wrist_before, axis=1) / self.step_dt
-            excess = np.maximum(speed - self.wrist_speed_limit_mps, 0.0)
-            self._overspeed = excess
-            o["goal"] -= np.where(blown, 0.0, cfg.overspeed_weight * excess * excess)
+            velocity = (after - wrist_before) / self.step_dt
+            if cfg.overspeed_weight > 0:
+                self._overspeed = np.maximum(np.linalg.norm(velocity, axis=1) - self.wrist_speed_limit_mps, 0.0)
+                o["goal"] -= np.where(blown, 0.0, cfg.overspeed_weight * self._overspeed ** 2)
+            if cfg.overaccel_weight > 0:
+                accel = np.linalg.norm(velocity - self._wrist_velocity, axis=1) / self.step_dt
+                self._overaccel = np.maximum(accel - self.wrist_accel_limit_mps2, 0.0)
+                o["goal"] -= np.where(blown, 0.0, cfg.overaccel_weight * self._overaccel ** 2)
+                self._wrist_velocity[:] = velocity  # a reset (after this step) sets its env's from the clip
         if self._stats.blowups:  # keep NaNs and garbage out of the observations; the caller resets the env
             ids = np.flatnonzero(blown)
             self._qpos[ids] = self.model.qpos0
@@ -485,6 +511,8 @@ class PointingVecEnv(VecEnv):
                "/env/falls": float(stats.falls), "/env/action_rate": float(self._action_rate.mean())}
         if self.cfg.overspeed_weight > 0:
             log["/env/overspeed_mps"] = float(self._overspeed.mean())
+        if self.cfg.overaccel_weight > 0:
+            log["/env/overaccel_mps2"] = float(self._overaccel.mean())
         if not math.isnan(stats.mean_angle_deg):
             log["/env/pointing_angle_deg"] = float(stats.mean_angle_deg)
         extras = {

@@ -209,3 +209,37 @@ def test_overspeed_penalty_by_hand():
     zero = torch.zeros(4, still.num_actions)
     for _ in range(5):  # a = 0 holds the rest pose: nothing to pay
         torch.testing.assert_close(still.step(zero)[1], plain.step(zero)[1])
+
+
+def test_overaccel_penalty_by_hand():
+    base = make_vec_env("Pointing-All-v0", 6, seed=1, **{**REST, "random_start_fraction": 1.0})
+    jerk = make_vec_env("Pointing-All-v0", 6, seed=1, overaccel_weight=1e-3, **{**REST, "random_start_fraction": 1.0})
+    accels = []
+    for c in jerk.library.clips:  # the limit: the clips' largest second difference at the control rate
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        step = int(round(c.fps / jerk.cfg.control_hz))
+        x = w[::step]
+        accels.append(np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=1).max() * jerk.cfg.control_hz ** 2)
+    assert jerk.wrist_accel_limit_mps2 == pytest.approx(max(accels), rel=1e-9)
+    # an episode starts with its clip's wrist velocity there: the forward difference of its frame
+    lib, clip, t = jerk.library, jerk._clip[0], jerk._time[0]
+    c = lib.clips[clip]
+    w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+    i = int(np.floor(t * c.fps))
+    np.testing.assert_allclose(jerk._wrist_velocity[0], (w[i + 1] - w[i]) * c.fps, rtol=1e-9, atol=1e-12)
+    gen = torch.Generator().manual_seed(0)
+    paid = 0
+    for _ in range(12):
+        hand = jerk._clip_right[jerk._clip].astype(np.int64)
+        before, v_before = jerk._site_xpos[np.arange(6), jerk._wrist[hand]].copy(), jerk._wrist_velocity.copy()
+        a = torch.where(torch.rand(6, base.num_actions, generator=gen) < 0.5, -1.0, 1.0)
+        _, r, _, _ = base.step(a)
+        _, r_jerk, _, _ = jerk.step(a)
+        v = (jerk._site_xpos[np.arange(6), jerk._wrist[hand]] - before) / jerk.step_dt
+        expected = 1e-3 * np.maximum(np.linalg.norm(v - v_before, axis=1) / jerk.step_dt
+                                     - jerk.wrist_accel_limit_mps2, 0.0) ** 2
+        live = jerk._steps > 0
+        np.testing.assert_allclose((r - r_jerk).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(jerk._wrist_velocity[live], v[live])
+        paid += int((expected[live] > 0).sum())
+    assert paid > 0  # full-range bang-bang actions change the wrist's speed faster than any clip
