@@ -30,7 +30,11 @@ def git_commit() -> str:
     """HEAD when this process first asks (before its first training): the code it loaded, even if a
     commit is made while it trains."""
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).parent).stdout.strip()
+        where = Path(__file__).parent
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=where).stdout.strip()
+        changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                                 text=True, check=True, cwd=where).stdout.strip()
+        return head + ("-dirty" if changed else "")  # tracked files edited since HEAD: not HEAD's code
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

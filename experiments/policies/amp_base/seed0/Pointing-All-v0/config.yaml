@@ -1,6 +1,7 @@
 experiment:
   name: amp_base
   clusters: 1
+  mirror_clusters: false
   num_envs: 256
   iterations: 1400
   seed: 0
@@ -18,6 +19,7 @@ experiment:
     mirror_left: true
     rest_settle_sigma_m: 0.1
     nthread: 1
+    overspeed_weight: 1.0
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -32,6 +34,8 @@ experiment:
       task_reward_weight: 0.6
       style_reward_weight: 0.4
       discriminator: mlp
+      batched_values: false
+      fused_adam: false
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -76,6 +80,8 @@ train_cfg:
       task_reward_weight: 0.6
       style_reward_weight: 0.4
       discriminator: mlp
+      batched_values: false
+      fused_adam: false
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -128,6 +134,8 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.15
+  overspeed_weight: 1.0
+  overaccel_weight: 0.0
   nthread: 1
   seed: 0
   device: cpu

@@ -18,6 +18,7 @@ experiment:
     random_start_fraction: 0.5
     mirror_left: true
     rest_settle_sigma_m: 0.1
+    overspeed_weight: 1.0
     nthread: 1
   runner:
     num_steps_per_env: 16
@@ -33,6 +34,8 @@ experiment:
       task_reward_weight: 0.6
       style_reward_weight: 0.4
       discriminator: mlp
+      batched_values: false
+      fused_adam: false
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -77,6 +80,8 @@ train_cfg:
       task_reward_weight: 0.6
       style_reward_weight: 0.4
       discriminator: mlp
+      batched_values: false
+      fused_adam: false
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -129,6 +134,7 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.15
+  overspeed_weight: 1.0
   nthread: 1
   seed: 1
   device: cpu
