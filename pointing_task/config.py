@@ -208,6 +208,11 @@ class PointingEnvCfg:
     """> 0: subtract this × (‖a_t − a_t−1‖² + ‖a_t − 2a_t−1 + a_t−2‖²) from r_G (clipped actions;
     the second difference is exactly the period-2 chatter at the control rate). The action history
     starts at the action that reproduces the start pose, so a reset pays nothing."""
+    action_filter: float = 0.0
+    """In [0, 1): the PD target is low-pass filtered, target_t = f·target_t−1 + (1 − f)·(offset + a·scale)
+    (first order; 0.5 at 30 Hz is a ~3.3 Hz cut-off). The filter starts at the start pose at a reset.
+    ``motion_imitation``'s action filter does this against jerky actions (ours, session 19: against the
+    first step's kick of the one-policy variant). 0: off."""
     overspeed_weight: float = 0.0
     """> 0: subtract this × max(0, v − v_clips)² (v in m/s) from r_G, where v is the pointing wrist's
     speed over the control step and v_clips the fastest the task's clips' pointing wrists move over
@@ -284,6 +289,8 @@ class PointingEnvCfg:
             bad("action_scale", "must be in (0, 4]")
         if not (0.0 <= self.action_rate_weight < math.inf):
             bad("action_rate_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.action_filter < 1.0):
+            bad("action_filter", "must be in [0, 1)")
         if not (0.0 <= self.overspeed_weight < math.inf):
             bad("overspeed_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.overaccel_weight < math.inf):

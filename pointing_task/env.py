@@ -448,9 +448,13 @@ class PointingVecEnv(VecEnv):
         moves = cfg.overspeed_weight > 0 or cfg.overaccel_weight > 0
         if moves:  # the pointing wrist before the step (site_xpos is current)
             wrist_before = self._site_xpos[self._all_rows, self._wrist[self._clip_right[self._clip].astype(np.int64)]]
+        if cfg.action_filter > 0:
+            target_before = self._ctrl.copy()  # the filter's state: last step's PD target (a reset's: the start pose)
         kernels.apply_actions(a, float(cfg.action_clip), self._act_offset,
                               self._act_scale, self._act_lo, self._act_hi, self._ctrl, self._action_prev,
                               self._action_before, self._action_rate)
+        if cfg.action_filter > 0:
+            self._ctrl[:] = cfg.action_filter * target_before + (1.0 - cfg.action_filter) * self._ctrl
         self._batch.step(nstep=cfg.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         # r_G is a function of s_t+1, so it is gated at the new time (the kernel advances the clocks)
         self._stats = StepStats(*kernels.evaluate_step(

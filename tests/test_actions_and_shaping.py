@@ -243,3 +243,19 @@ def test_overaccel_penalty_by_hand():
         np.testing.assert_allclose(jerk._wrist_velocity[live], v[live])
         paid += int((expected[live] > 0).sum())
     assert paid > 0  # full-range bang-bang actions change the wrist's speed faster than any clip
+
+
+def test_action_filter_blends_the_pd_target_from_the_start_pose():
+    plain = make_vec_env("Pointing-All-v0", 4, seed=0, **REST)
+    filtered = make_vec_env("Pointing-All-v0", 4, seed=0, action_filter=0.5, **REST)
+    target = filtered._ctrl.copy()
+    np.testing.assert_allclose(target, plain._ctrl)  # both start at the start pose
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(3):
+        a = torch.clamp(0.5 * torch.randn(4, plain.num_actions, generator=gen), -1, 1)
+        plain.advance(a)
+        filtered.advance(a)
+        target = 0.5 * target + 0.5 * plain._ctrl  # plain's ctrl is the unfiltered target of a
+        np.testing.assert_allclose(filtered._ctrl, target, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="action_filter"):
+        make_vec_env("Pointing-All-v0", 2, seed=0, action_filter=1.0, **REST)
