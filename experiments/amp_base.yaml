@@ -12,3 +12,4 @@ env:
   rest_settle_sigma_m: 0.1  # session 14, the one-policy variants only: once the clip is back, pay exp(−(d/0.1 m)²) (they stopped 12 cm short of rest; on the cluster policies it cost smoothness: docs/learner.md)
   action_rate_weight: 0.15  # session 15: 3× the recipe's, against its rough wrist (accel 2.11× GT-NN's → 1.16×; docs/learner.md)
   overspeed_weight: 1.0     # session 19: r_G −= max(0, v − the clips' fastest)² of the pointing wrist; its seeds raised at 1.5× the clips' fastest (→ 0.9×, r_pt +0.02–0.03; docs/learner.md)
+  action_filter: 0.5        # session 19: a ~3.3 Hz low-pass of the PD target against the first step's kick (accel 1.6× GT-NN's → 1.2–1.3×; docs/learner.md)

@@ -18,8 +18,9 @@ experiment:
     random_start_fraction: 0.5
     mirror_left: true
     rest_settle_sigma_m: 0.1
-    nthread: 1
     overspeed_weight: 1.0
+    nthread: 1
+    action_filter: 0.5
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -134,6 +135,7 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.15
+  action_filter: 0.5
   overspeed_weight: 1.0
   overaccel_weight: 0.0
   nthread: 1

@@ -19,6 +19,7 @@ experiment:
     mirror_left: true
     rest_settle_sigma_m: 0.1
     overspeed_weight: 1.0
+    action_filter: 0.5
     nthread: 1
   runner:
     num_steps_per_env: 16
@@ -134,7 +135,9 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.15
+  action_filter: 0.5
   overspeed_weight: 1.0
+  overaccel_weight: 0.0
   nthread: 1
   seed: 2
   device: cpu
