@@ -82,8 +82,7 @@ def measure(args, threads: int | None = None, barrier=None) -> dict:
     cases = [("env_only", env_only), ("amp_train", amp_train)]
     if baseline is not None:
         cases.append(("baseline_train", lambda: learn_more(baseline, args.iterations, continuing=True)))
-    out = {"env_only": [], "amp_train": [], "update_share": [], "num_envs": exp["num_envs"], "name": exp["name"],
-           **({"baseline_train": []} if baseline is not None else {})}
+    out = {**{name: [] for name, _ in cases}, "update_share": [], "num_envs": exp["num_envs"], "name": exp["name"]}
     for rep in range(args.repeats):
         for name, fn in cases:
             if barrier is not None:

@@ -44,24 +44,26 @@ from pointing_task.observations import CRITIC_EXTRA, observation_layout
 from pointing_task.symmetry import action_mirror, mirror_actions, observation_mirror
 
 
-def _control_step_speed(clip, control_hz: float) -> float:
-    """The fastest the clip's pointing wrist moves over one control step (1/control_hz s), m/s: its
-    keypoints resampled at the control rate, forward differences (as the evaluation measures it)."""
+def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
+    """(T, 3) the clip's pointing wrist resampled at the control rate (linear interpolation)."""
     wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
     t = np.arange(len(wrist)) / clip.fps
     at = np.arange(0.0, t[-1] + 1e-9, 1.0 / control_hz)
-    resampled = np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
-    return float(np.linalg.norm(np.diff(resampled, axis=0), axis=1).max() * control_hz) if len(at) > 1 else 0.0
+    return np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
+
+
+def _control_step_speed(clip, control_hz: float) -> float:
+    """The fastest the clip's pointing wrist moves over one control step (1/control_hz s), m/s:
+    forward differences at the control rate (as the evaluation measures it)."""
+    x = _control_rate_wrist(clip, control_hz)
+    return float(np.linalg.norm(np.diff(x, axis=0), axis=1).max() * control_hz) if len(x) > 1 else 0.0
 
 
 def _control_step_accel(clip, control_hz: float) -> float:
     """The largest change of the clip's pointing-wrist velocity over one control step, per second
-    (m/s²): its keypoints resampled at the control rate, second differences."""
-    wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
-    t = np.arange(len(wrist)) / clip.fps
-    at = np.arange(0.0, t[-1] + 1e-9, 1.0 / control_hz)
-    resampled = np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
-    return float(np.linalg.norm(np.diff(resampled, 2, axis=0), axis=1).max() * control_hz ** 2) if len(at) > 2 else 0.0
+    (m/s²): second differences at the control rate."""
+    x = _control_rate_wrist(clip, control_hz)
+    return float(np.linalg.norm(np.diff(x, 2, axis=0), axis=1).max() * control_hz ** 2) if len(x) > 2 else 0.0
 
 
 def _manifest_mtime(root: str) -> int:
@@ -446,8 +448,9 @@ class PointingVecEnv(VecEnv):
             rows = np.flatnonzero(~self._clip_right[self._clip])
             a[rows] = mirror_actions(a[rows], self._act_offset, self._act_scale, *self._act_mirror, cfg.action_clip)
         moves = cfg.overspeed_weight > 0 or cfg.overaccel_weight > 0
-        if moves:  # the pointing wrist before the step (site_xpos is current)
-            wrist_before = self._site_xpos[self._all_rows, self._wrist[self._clip_right[self._clip].astype(np.int64)]]
+        if moves:  # the pointing wrist before the step (site_xpos is current; no reset until after it)
+            wrist_site = self._wrist[self._clip_right[self._clip].astype(np.int64)]
+            wrist_before = self._site_xpos[self._all_rows, wrist_site]
         if cfg.action_filter > 0:
             target_before = self._ctrl.copy()  # the filter's state: last step's PD target (a reset's: the start pose)
         kernels.apply_actions(a, float(cfg.action_clip), self._act_offset,
@@ -469,8 +472,7 @@ class PointingVecEnv(VecEnv):
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference
             o["goal"] -= np.where(blown, 0.0, cfg.action_rate_weight * self._action_rate)
         if moves:  # faster, or changing speed faster, than any clip's pointing wrist does
-            after = self._site_xpos[self._all_rows, self._wrist[self._clip_right[self._clip].astype(np.int64)]]
-            velocity = (after - wrist_before) / self.step_dt
+            velocity = (self._site_xpos[self._all_rows, wrist_site] - wrist_before) / self.step_dt
             if cfg.overspeed_weight > 0:
                 self._overspeed = np.maximum(np.linalg.norm(velocity, axis=1) - self.wrist_speed_limit_mps, 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.overspeed_weight * self._overspeed ** 2)

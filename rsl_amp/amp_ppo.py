@@ -50,6 +50,9 @@ class AMPPPO(PPO):
         self._rollout_pairs = torch.zeros(steps, envs, dim, device=self.device)
         self._rollout_phase = torch.zeros(steps, envs, device=self.device)
         self._rollout_time_outs = torch.zeros(steps, envs, device=self.device)
+        self._zero_values = torch.zeros(envs, 1, device=self.device)
+        """A transition's values under ``batched_values``: rsl-rl's time-out bootstrap then adds nothing;
+        :meth:`compute_returns` adds it with the real values."""
         self.replay = ReplayBuffer(cfg.replay_size, dim, self.device)
         self.expert = None
         """Callable n → (pairs, phases) of expert transitions (the env's ``sample_expert_amp``)."""
@@ -91,19 +94,11 @@ class AMPPPO(PPO):
         t = self.transition
         t.hidden_states = (None, None)  # feed-forward models only
         t.actions = self.actor(obs, stochastic_output=True).detach()
-        t.values = self._no_values(t.actions.shape[0])
+        t.values = self._zero_values
         t.actions_log_prob = self.actor.get_output_log_prob(t.actions).detach()
         t.distribution_params = tuple(p.detach() for p in self.actor.output_distribution_params)
         t.observations = obs
         return t.actions
-
-    def _no_values(self, n: int) -> torch.Tensor:
-        """(n, 1) zeros for the transition's values: rsl-rl's time-out bootstrap then adds nothing; it
-        is added with the real values in :meth:`compute_returns`."""
-        if getattr(self, "_zeros", None) is None or self._zeros.shape[0] != n:
-            with torch.inference_mode(False):
-                self._zeros = torch.zeros(n, 1, device=self.device)
-        return self._zeros
 
     def process_env_step(self, obs, rewards, dones, extras) -> None:
         """Store the step with w_G · r_env; the style part is added for the whole rollout at once in
