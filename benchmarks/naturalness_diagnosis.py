@@ -9,7 +9,15 @@ compared with those clips:
   keypoint's 12 columns;
 * the raise's onset (median, s) and the speed-profile correlation with the clips';
 * the same two numbers and the Fréchet distance with every gesture shifted later by ``--delays``
-  seconds (its first frame held, its end cut): if the gap were the onset's, this would close it.
+  seconds (its first frame held, its end cut): if the gap were the onset's, this would close it;
+* per feature group, the trace of the system's window covariance beside the clips' (how much its
+  windows vary: a trace below the clips' is motion that varies less from window to window);
+* the Fréchet distance over the span GT-NN's gesture at the same target lasts (``same_span``): a
+  policy is rolled out for its reference clip's duration plus the env's ``episode_margin_s``, and
+  the margin's still frames weigh the rest windows more than the clips do.
+
+Systems are names (``gt_nn``, ``amp_pfnn_8``, ...) or ``LABEL=RUN`` for a run folder (a shipped seed
+folder, a ``pointing train`` output).
 
     python benchmarks/naturalness_diagnosis.py [--systems gt_nn amp_pfnn_8 amp_base] [--delays 0.5 0.8]
         [--out FILE.json]
@@ -42,7 +50,16 @@ def delayed(motion, seconds: float):
     return Motion(kp, motion.keypoint_names, motion.fps, motion.hand, None)
 
 
-def diagnose(motions, gt_motions, delays) -> dict:
+def cut(motion, frames: int):
+    """The motion's first ``frames`` frames (all of them if it has fewer)."""
+    from pointing_task.evaluation.motion import Motion
+
+    return Motion(motion.keypoints[:frames], motion.keypoint_names, motion.fps, motion.hand, None)
+
+
+def diagnose(motions, gt_motions, delays, spans_s=None) -> dict:
+    """The split of one system's Fréchet distance (module docstring); ``spans_s``: per gesture, the
+    seconds its same-span variant keeps (None: not computed)."""
     from pointing_task.evaluation import naturalness as nat
 
     names = [n for n in nat.FEATURE_KEYPOINTS if n != "pelvis"]
@@ -50,6 +67,9 @@ def diagnose(motions, gt_motions, delays) -> dict:
     feats = np.concatenate([nat.window_features(m) for m in motions])
     (mu1, _), (mu2, _) = nat._gaussian(feats), nat._gaussian(gt)
     groups = {f"{kind} {stat}": nat.frechet_distance(feats[:, c], gt[:, c])
+              for kind in ("pos", "vel") for stat in ("mean", "sd")
+              for c in [feature_columns(kind, stat, names, names)]}
+    traces = {f"{kind} {stat}": [float(np.trace(np.cov(f[:, c], rowvar=False))) for f in (feats, gt)]
               for kind in ("pos", "vel") for stat in ("mean", "sd")
               for c in [feature_columns(kind, stat, names, names)]}
     per_keypoint = {}
@@ -63,8 +83,14 @@ def diagnose(motions, gt_motions, delays) -> dict:
                 "raise_onset_median_s": float(np.median([nat.gesture_quality(m)["raise_onset_s"] for m in ms])),
                 "speed_profile_r": nat.naturalness(ms, gt_motions)["speed_profile_r"]}
 
+    same_span = None
+    if spans_s is not None:
+        kept = [cut(m, int(round(s * m.fps)) + 1) for m, s in zip(motions, spans_s)]
+        same_span = nat.frechet_distance(np.concatenate([nat.window_features(m) for m in kept]), gt)
     return {"frechet_distance": nat.frechet_distance(feats, gt), "mean_term": float(np.sum((mu1 - mu2) ** 2)),
-            "groups": groups, "per_keypoint": per_keypoint,
+            "groups": groups, "traces_system_clips": traces, "same_span_frechet_distance": same_span,
+            "duration_s": float(np.mean([(len(m.keypoints) - 1) / m.fps for m in motions])),
+            "per_keypoint": per_keypoint,
             "delayed": {f"{d:g}": timing([delayed(m, d) for m in motions]) for d in [0.0, *delays]}}
 
 
@@ -84,13 +110,19 @@ def main(argv=None) -> int:
     test = load_dataset().split("test")
     gt = [Motion.from_clip(c) for c in test]
     targets = np.array([c.target for c in test])
-    doc = {"test_clips": len(test), "systems": {}}
+    doc = {"test_clips": len(test), "clips_duration_s": float(np.mean([(len(m.keypoints) - 1) / m.fps for m in gt])),
+           "systems": {}}
+    spans = [(len(m.keypoints) - 1) / m.fps for m in load_system("gt_nn").generate(targets)]
     for name in args.systems:
-        r = doc["systems"][name] = diagnose(load_system(name).generate(targets), gt, args.delays)
+        label, _, run = name.partition("=")
+        system = load_system(label, run=run) if run else load_system(name)
+        r = doc["systems"][label] = diagnose(system.generate(targets), gt, args.delays, spans)
         top = sorted(r["per_keypoint"].items(), key=lambda kv: -kv[1])[:4]
-        print(f"{name}: Fréchet {r['frechet_distance']:.3f} (mean term {r['mean_term']:.3f}); "
-              + ", ".join(f"{k} {v:.3f}" for k, v in r["groups"].items()) + "; largest: "
-              + ", ".join(f"{k} {v:.3f}" for k, v in top))
+        print(f"{label}: Fréchet {r['frechet_distance']:.3f} (mean term {r['mean_term']:.3f}; over GT-NN's span "
+              f"{r['same_span_frechet_distance']:.3f}; {r['duration_s']:.2f} s a gesture); "
+              + ", ".join(f"{k} {v:.3f} (trace {t[0]:.2f} / clips {t[1]:.2f})"
+                          for (k, v), t in zip(r["groups"].items(), r["traces_system_clips"].values()))
+              + "; largest: " + ", ".join(f"{k} {v:.3f}" for k, v in top))
         for d, t in r["delayed"].items():
             print(f"    start {d} s later: Fréchet {t['frechet_distance']:.3f}, onset {t['raise_onset_median_s']:.2f} s, "
                   f"speed-profile r {t['speed_profile_r']:+.2f}")

@@ -226,6 +226,12 @@ class PointingEnvCfg:
     before an episode's first step is its clip's there. Ours (session 19): the one-policy variant kicks
     its wrist from rest to ~1.9 m/s in the first control step (~57 m/s²; the clips at most ~12.5).
     0: off."""
+    free_arm_weight: float = 0.0
+    """> 0: subtract this × max(0, d − d_clips)² (d in m) from r_G, where d is how far the free
+    (non-pointing) wrist is from where the clip's free wrist starts, and d_clips the farthest any of the
+    task's clips takes its free wrist from its start (``PointingEnv.free_arm_limit_m``). Ours (session
+    20): the one-policy pfnn variant moves its free wrist 11 cm (median; GT-NN 3.6 cm); no clip moves
+    it beyond d_clips, so a clip-like free arm pays nothing. 0: off."""
     nthread: int = 0
     """Physics threads of ``mujoco.batch`` (0: all CPUs)."""
     seed: int = 0
@@ -295,6 +301,8 @@ class PointingEnvCfg:
             bad("overspeed_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.overaccel_weight < math.inf):
             bad("overaccel_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.free_arm_weight < math.inf):
+            bad("free_arm_weight", "must be a finite number ≥ 0")
         if self.nthread < 0:
             bad("nthread", "must be ≥ 0")
         return self

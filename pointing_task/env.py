@@ -59,6 +59,14 @@ def _control_step_speed(clip, control_hz: float) -> float:
     return float(np.linalg.norm(np.diff(x, axis=0), axis=1).max() * control_hz) if len(x) > 1 else 0.0
 
 
+def _free_arm_excursion(clip) -> float:
+    """The farthest the clip's free (non-pointing) wrist gets from where it is in the clip's first
+    frame, m (as the evaluation's free-arm excursion measures a gesture)."""
+    free = "left" if clip.hand == "right" else "right"
+    w = clip.keypoints[:, list(clip.keypoint_names).index(f"{free}_wrist")]
+    return float(np.linalg.norm(w - w[0], axis=1).max())
+
+
 def _control_step_accel(clip, control_hz: float) -> float:
     """The largest change of the clip's pointing-wrist velocity over one control step, per second
     (m/s²): second differences at the control rate."""
@@ -180,6 +188,11 @@ class PointingVecEnv(VecEnv):
         self.wrist_accel_limit_mps2 = max(_control_step_accel(c, cfg.control_hz) for c in self.library.clips)
         """The largest change of velocity per second any of the task's clips shows in its pointing
         wrist at the control rate, m/s² (``overaccel_weight``)."""
+        self.free_arm_limit_m = max(_free_arm_excursion(c) for c in self.library.clips)
+        """The farthest any of the task's clips takes its free wrist from where it starts, m
+        (``free_arm_weight``)."""
+        self._free_rest = np.array([c.keypoints[0, list(c.keypoint_names).index(
+            f"{'left' if c.hand == 'right' else 'right'}_wrist")] for c in self.library.clips], dtype=np.float64)
         self._wrist_key = np.array([self.library.key_names.index(f"{h}_wrist") for h in ("left", "right")])
         return train
 
@@ -254,6 +267,7 @@ class PointingVecEnv(VecEnv):
         self._wrist_velocity = np.zeros((n, 3))  # the pointing wrist's over the last control step (overaccel)
         self._overspeed = np.zeros(n)
         self._overaccel = np.zeros(n)
+        self._free_excess = np.zeros(n)
         self._amp = np.zeros((n, self._amp_width), dtype=np.float32)  # the kernel's φ(s), no target
         self._all_rows = np.arange(n)
         self._phase_buf = np.zeros(n, dtype=np.float32)  # phase of the last observation (s_t of the next step)
@@ -481,6 +495,11 @@ class PointingVecEnv(VecEnv):
                 self._overaccel = np.maximum(accel - self.wrist_accel_limit_mps2, 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.overaccel_weight * self._overaccel ** 2)
                 self._wrist_velocity[:] = velocity  # a reset (after this step) sets its env's from the clip
+        if cfg.free_arm_weight > 0:  # the free wrist farther from its start than any clip's goes
+            free_site = self._wrist[1 - self._clip_right[self._clip].astype(np.int64)]
+            d = np.linalg.norm(self._site_xpos[self._all_rows, free_site] - self._free_rest[self._clip], axis=1)
+            self._free_excess = np.maximum(d - self.free_arm_limit_m, 0.0)
+            o["goal"] -= np.where(blown, 0.0, cfg.free_arm_weight * self._free_excess ** 2)
         if self._stats.blowups:  # keep NaNs and garbage out of the observations; the caller resets the env
             ids = np.flatnonzero(blown)
             self._qpos[ids] = self.model.qpos0
@@ -519,6 +538,8 @@ class PointingVecEnv(VecEnv):
             log["/env/overspeed_mps"] = float(self._overspeed.mean())
         if self.cfg.overaccel_weight > 0:
             log["/env/overaccel_mps2"] = float(self._overaccel.mean())
+        if self.cfg.free_arm_weight > 0:
+            log["/env/free_arm_excess_m"] = float(self._free_excess.mean())
         if not math.isnan(stats.mean_angle_deg):
             log["/env/pointing_angle_deg"] = float(stats.mean_angle_deg)
         extras = {

@@ -259,3 +259,40 @@ def test_action_filter_blends_the_pd_target_from_the_start_pose():
         np.testing.assert_allclose(filtered._ctrl, target, rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError, match="action_filter"):
         make_vec_env("Pointing-All-v0", 2, seed=0, action_filter=1.0, **REST)
+
+
+def test_free_arm_limit_by_hand():
+    base = make_vec_env("Pointing-All-v0", 6, seed=2, **REST)
+    free = make_vec_env("Pointing-All-v0", 6, seed=2, free_arm_weight=20.0, **REST)
+    excursions = []  # the limit: the farthest any clip's free wrist gets from its first frame
+    for c in free.library.clips:
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{'left' if c.hand == 'right' else 'right'}_wrist")]
+        excursions.append(np.linalg.norm(w - w[0], axis=1).max())
+    assert free.free_arm_limit_m == pytest.approx(max(excursions), rel=1e-12)
+    assert 0.01 < free.free_arm_limit_m < 0.3
+    clip = free._clip
+    other = np.where(free._clip_right[clip], 0, 1)  # _wrist is (left, right)
+    start = free._site_xpos[np.arange(6), free._wrist[other]]
+    # an episode from the clip's start has its free wrist where the clip's is in its first frame
+    np.testing.assert_allclose(start, free._free_rest[clip], atol=2e-3)
+    gen = torch.Generator().manual_seed(1)
+    paid = 0
+    for _ in range(15):
+        clip = free._clip.copy()
+        a = torch.where(torch.rand(6, base.num_actions, generator=gen) < 0.5, -1.0, 1.0)  # wild: both arms fly
+        _, r, _, _ = base.step(a)
+        _, r_free, _, _ = free.step(a)
+        live = free._steps > 0  # (a reset moves the arms to the new start pose after the step)
+        wrist = free._site_xpos[np.arange(6), free._wrist[np.where(free._clip_right[clip], 0, 1)]]
+        d = np.linalg.norm(wrist - free._free_rest[clip], axis=1)
+        expected = 20.0 * np.maximum(d - free.free_arm_limit_m, 0.0) ** 2
+        np.testing.assert_allclose((r - r_free).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        paid += int((expected[live] > 0).sum())
+    assert paid > 0  # full-range actions throw some free wrists farther than any clip does
+    still = make_vec_env("Pointing-All-v0", 4, seed=0, free_arm_weight=20.0, **REST)
+    plain = make_vec_env("Pointing-All-v0", 4, seed=0, **REST)
+    zero = torch.zeros(4, still.num_actions)
+    for _ in range(5):  # a = 0 holds the rest pose: nothing to pay
+        torch.testing.assert_close(still.step(zero)[1], plain.step(zero)[1])
+    with pytest.raises(ValueError, match="free_arm_weight"):
+        make_vec_env("Pointing-All-v0", 2, free_arm_weight=-1.0, **REST)
