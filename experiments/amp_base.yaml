@@ -13,3 +13,4 @@ env:
   action_rate_weight: 0.15  # session 15: 3× the recipe's, against its rough wrist (accel 2.11× GT-NN's → 1.16×; docs/learner.md)
   overspeed_weight: 1.0     # session 19: r_G −= max(0, v − the clips' fastest)² of the pointing wrist; its seeds raised at 1.5× the clips' fastest (→ 0.9×, r_pt +0.02–0.03; docs/learner.md)
   action_filter: 0.5        # session 19: a ~3.3 Hz low-pass of the PD target against the first step's kick (accel 1.6× GT-NN's → 1.2–1.3×; docs/learner.md)
+  aim_sigma_deg: 3.0        # session 20: + R_PT_MAX·exp(−(θ/3°)²) wherever r_G pays r_pt; grid r_pt +0.004 / +0.011 / +0.006 on seeds 0–2 (0.591 ± 0.008), within the motion limits (docs/learner.md)

@@ -20,6 +20,7 @@ experiment:
     rest_settle_sigma_m: 0.1
     overspeed_weight: 1.0
     action_filter: 0.5
+    aim_sigma_deg: 3
     nthread: 1
   runner:
     num_steps_per_env: 16
@@ -35,8 +36,6 @@ experiment:
       task_reward_weight: 0.6
       style_reward_weight: 0.4
       discriminator: mlp
-      batched_values: false
-      fused_adam: false
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -81,8 +80,6 @@ train_cfg:
       task_reward_weight: 0.6
       style_reward_weight: 0.4
       discriminator: mlp
-      batched_values: false
-      fused_adam: false
     schedule: fixed
   actor:
     class_name: MLPModel
@@ -126,7 +123,7 @@ env_cfg:
   trim_lead_in: true
   lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
-  aim_sigma_deg: 0.0
+  aim_sigma_deg: 3
   episode_margin_s: 0.5
   random_start_fraction: 0.5
   fall_height_m: 0.6
