@@ -59,11 +59,16 @@ def _control_step_speed(clip, control_hz: float) -> float:
     return float(np.linalg.norm(np.diff(x, axis=0), axis=1).max() * control_hz) if len(x) > 1 else 0.0
 
 
-def _free_arm_excursion(clip) -> float:
-    """The farthest the clip's free (non-pointing) wrist gets from where it is in the clip's first
-    frame, m (as the evaluation's free-arm excursion measures a gesture)."""
+def _free_wrist(clip) -> np.ndarray:
+    """(T, 3) the clip's free (non-pointing) wrist."""
     free = "left" if clip.hand == "right" else "right"
-    w = clip.keypoints[:, list(clip.keypoint_names).index(f"{free}_wrist")]
+    return clip.keypoints[:, list(clip.keypoint_names).index(f"{free}_wrist")]
+
+
+def _free_arm_excursion(clip) -> float:
+    """The farthest the clip's free wrist gets from where it is in the clip's first frame, m (as the
+    evaluation's free-arm excursion measures a gesture)."""
+    w = _free_wrist(clip)
     return float(np.linalg.norm(w - w[0], axis=1).max())
 
 
@@ -191,8 +196,7 @@ class PointingVecEnv(VecEnv):
         self.free_arm_limit_m = max(_free_arm_excursion(c) for c in self.library.clips)
         """The farthest any of the task's clips takes its free wrist from where it starts, m
         (``free_arm_weight``)."""
-        self._free_rest = np.array([c.keypoints[0, list(c.keypoint_names).index(
-            f"{'left' if c.hand == 'right' else 'right'}_wrist")] for c in self.library.clips], dtype=np.float64)
+        self._free_rest = np.array([_free_wrist(c)[0] for c in self.library.clips], dtype=np.float64)
         self._wrist_key = np.array([self.library.key_names.index(f"{h}_wrist") for h in ("left", "right")])
         return train
 
