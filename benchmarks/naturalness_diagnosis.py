@@ -66,12 +66,12 @@ def diagnose(motions, gt_motions, delays, spans_s=None) -> dict:
     gt = np.concatenate([nat.window_features(m) for m in gt_motions])
     feats = np.concatenate([nat.window_features(m) for m in motions])
     (mu1, _), (mu2, _) = nat._gaussian(feats), nat._gaussian(gt)
-    groups = {f"{kind} {stat}": nat.frechet_distance(feats[:, c], gt[:, c])
-              for kind in ("pos", "vel") for stat in ("mean", "sd")
-              for c in [feature_columns(kind, stat, names, names)]}
-    traces = {f"{kind} {stat}": [float(np.trace(np.cov(f[:, c], rowvar=False))) for f in (feats, gt)]
-              for kind in ("pos", "vel") for stat in ("mean", "sd")
-              for c in [feature_columns(kind, stat, names, names)]}
+    groups, traces = {}, {}
+    for kind in ("pos", "vel"):
+        for stat in ("mean", "sd"):
+            c = feature_columns(kind, stat, names, names)
+            groups[f"{kind} {stat}"] = nat.frechet_distance(feats[:, c], gt[:, c])
+            traces[f"{kind} {stat}"] = [float(np.trace(np.cov(f[:, c], rowvar=False))) for f in (feats, gt)]
     per_keypoint = {}
     for n in names:  # the keypoint's 12 columns: positions and velocities, window means and sds
         c = [col for k in ("pos", "vel") for s in ("mean", "sd") for col in feature_columns(k, s, [n], names)]
@@ -112,11 +112,13 @@ def main(argv=None) -> int:
     targets = np.array([c.target for c in test])
     doc = {"test_clips": len(test), "clips_duration_s": float(np.mean([(len(m.keypoints) - 1) / m.fps for m in gt])),
            "systems": {}}
-    spans = [(len(m.keypoints) - 1) / m.fps for m in load_system("gt_nn").generate(targets)]
+    gt_nn = load_system("gt_nn").generate(targets)  # its spans cut every system's same-span variant
+    spans = [(len(m.keypoints) - 1) / m.fps for m in gt_nn]
     for name in args.systems:
         label, _, run = name.partition("=")
         system = load_system(label, run=run) if run else load_system(name)
-        r = doc["systems"][label] = diagnose(system.generate(targets), gt, args.delays, spans)
+        motions = gt_nn if name == "gt_nn" else system.generate(targets)
+        r = doc["systems"][label] = diagnose(motions, gt, args.delays, spans)
         top = sorted(r["per_keypoint"].items(), key=lambda kv: -kv[1])[:4]
         print(f"{label}: Fréchet {r['frechet_distance']:.3f} (mean term {r['mean_term']:.3f}; over GT-NN's span "
               f"{r['same_span_frechet_distance']:.3f}; {r['duration_s']:.2f} s a gesture); "
