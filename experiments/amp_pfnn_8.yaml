@@ -8,3 +8,6 @@ iterations: 2000            # session 16: with half the policies, twice the iter
 algorithm:
   amp_cfg:
     discriminator: pfnn
+env:
+  free_arm_weight: 40.0     # session 21: r_G −= 40·max(0, d − the clips' farthest)² of the free wrist (docs/learner.md)
+  aim_sigma_deg: 3.0        # session 21: + R_PT_MAX·exp(−(θ/3°)²) wherever r_G pays r_pt; with the free-arm limit, grid r_pt 0.609 / 0.610 / 0.620 on seeds 0–2 (docs/learner.md)
