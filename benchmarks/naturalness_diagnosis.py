@@ -116,8 +116,10 @@ def main(argv=None) -> int:
     spans = [(len(m.keypoints) - 1) / m.fps for m in gt_nn]
     for name in args.systems:
         label, _, run = name.partition("=")
-        system = load_system(label, run=run) if run else load_system(name)
-        motions = gt_nn if name == "gt_nn" else system.generate(targets)
+        if name == "gt_nn":
+            motions = gt_nn
+        else:
+            motions = (load_system(label, run=run) if run else load_system(name)).generate(targets)
         r = doc["systems"][label] = diagnose(motions, gt, args.delays, spans)
         top = sorted(r["per_keypoint"].items(), key=lambda kv: -kv[1])[:4]
         print(f"{label}: Fréchet {r['frechet_distance']:.3f} (mean term {r['mean_term']:.3f}; over GT-NN's span "
