@@ -10,3 +10,7 @@ algorithm:
 env:
   rest_settle_sigma_m: 0.1  # session 14, the one-policy variants only: once the clip is back, pay exp(−(d/0.1 m)²) (they stopped 12 cm short of rest; on the cluster policies it cost smoothness: docs/learner.md)
   action_rate_weight: 0.15  # session 15: 3× the recipe's, against its peak speed (1.40× the clips' fastest → 1.08×; docs/learner.md)
+  free_arm_weight: 40.0     # session 22: the free-arm limit (its free wrist went 17.0 cm, p95; → 7.2 cm; docs/learner.md)
+  aim_sigma_deg: 3.0        # session 22: the aim bonus, as amp_base's and the cluster variants'
+  overspeed_weight: 1.0     # session 22: amp_base's wrist speed limit, and a milder low-pass than its 0.5 (~5.7 Hz):
+  action_filter: 0.3        #   with the two above alone its acceleration rose to 1.72× GT-NN's; with these 1.12× (docs/learner.md)

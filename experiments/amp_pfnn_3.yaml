@@ -7,3 +7,6 @@ iterations: 2000            # session 16: as amp_pfnn_8's (recipe: 1000; the shi
 algorithm:
   amp_cfg:
     discriminator: pfnn
+env:
+  free_arm_weight: 40.0     # session 22: as amp_pfnn_8's (session 21): r_G −= 40·max(0, d − the clips' farthest)² of the free wrist (docs/learner.md)
+  aim_sigma_deg: 3.0        # session 22: + R_PT_MAX·exp(−(θ/3°)²) wherever r_G pays r_pt (docs/learner.md)

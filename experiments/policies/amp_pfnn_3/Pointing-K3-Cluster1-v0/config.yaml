@@ -18,6 +18,8 @@ experiment:
     random_start_fraction: 0.5
     mirror_left: true
     nthread: 1
+    free_arm_weight: 40
+    aim_sigma_deg: 3
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -119,7 +121,7 @@ env_cfg:
   trim_lead_in: true
   lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
-  aim_sigma_deg: 0.0
+  aim_sigma_deg: 3
   episode_margin_s: 0.5
   random_start_fraction: 0.5
   fall_height_m: 0.6
@@ -128,6 +130,10 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.05
+  action_filter: 0.0
+  overspeed_weight: 0.0
+  overaccel_weight: 0.0
+  free_arm_weight: 40
   nthread: 1
   seed: 0
   device: cpu
