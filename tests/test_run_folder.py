@@ -15,8 +15,14 @@ def _copy_run(src: Path, dst: Path) -> Path:
     return dst
 
 
+def _k3_seed() -> Path:
+    """One seed's folder of the shipped amp_pfnn_3 (3 cluster policies), whichever layout it ships in."""
+    return RunFolder(SHIPPED_POLICIES / "amp_pfnn_3").primary()
+
+
 def test_a_shipped_run_is_finished_and_loads_its_kept_policy(tmp_path):
-    run = RunFolder(SHIPPED_POLICIES / "amp_pfnn_3")
+    assert RunFolder(SHIPPED_POLICIES / "amp_pfnn_3").is_finished()
+    run = RunFolder(_k3_seed())
     assert run.expected_tasks() == experiment_tasks(3) == [f"Pointing-K3-Cluster{k}-v0" for k in range(3)]
     assert run.is_finished() and not run.is_moglow and run.unfinished() == []
     assert run.checkpoint("Pointing-K3-Cluster1-v0").name == "policy.pt"
@@ -25,7 +31,7 @@ def test_a_shipped_run_is_finished_and_loads_its_kept_policy(tmp_path):
 
 
 def test_a_run_still_training_is_not_finished_and_not_evaluated(tmp_path, monkeypatch):
-    run = _copy_run(SHIPPED_POLICIES / "amp_pfnn_3", tmp_path / "runs" / "amp_pfnn_3")
+    run = _copy_run(_k3_seed(), tmp_path / "runs" / "amp_pfnn_3")
     monkeypatch.chdir(tmp_path)
     assert default_policy_run("amp_pfnn_3") == Path("runs") / "amp_pfnn_3"  # finished here: used
     # cluster 2 has started (config.yaml) but has neither train.json nor its kept policy.pt yet
@@ -50,7 +56,7 @@ def test_shipping_an_unfinished_run_names_what_is_missing(tmp_path):
     from experiments.config import ExperimentError
     from experiments.train import ship_run
 
-    run = _copy_run(SHIPPED_POLICIES / "amp_pfnn_3", tmp_path / "amp_pfnn_3")
+    run = _copy_run(_k3_seed(), tmp_path / "amp_pfnn_3")
     os.remove(run / "Pointing-K3-Cluster0-v0" / "policy.pt")
     with pytest.raises(ExperimentError, match="not finished: Pointing-K3-Cluster0-v0"):
         ship_run(run, tmp_path / "shipped")
@@ -80,7 +86,7 @@ def test_a_multi_seed_run_is_finished_when_every_seed_is_and_loads_its_first_see
     os.remove(root / "seed1" / "Pointing-All-v0" / "policy.pt")
     assert not folder.is_finished() and folder.unfinished() == ["seed1/Pointing-All-v0"]
     assert default_policy_run("amp_base") == SHIPPED_POLICIES / "amp_base"
-    assert not RunFolder(SHIPPED_POLICIES / "amp_pfnn_3").is_multi_seed()
+    assert not RunFolder(_k3_seed()).is_multi_seed()  # one seed's folder
 
 
 def test_shipping_a_multi_seed_run_keeps_its_seeds_and_curves(tmp_path):
