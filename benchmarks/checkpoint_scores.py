@@ -18,9 +18,6 @@ One line per checkpoint as it is scored; the Spearman correlation of the two and
 from __future__ import annotations
 
 import argparse
-import contextlib
-import copy
-import io
 import json
 import os
 import sys
@@ -39,14 +36,13 @@ def main(argv=None) -> int:
     import numpy as np
     import torch
     import yaml
-    from rsl_rl.runners import OnPolicyRunner
     from scipy import stats
 
     from experiments.validation import PEAK_SPEED_LIMIT, clips_peak_speed, gesture_scores
     from motions.dataset import load_dataset
     from pointing_task.clusters import nearest_cluster
     from pointing_task.evaluation.accuracy import cylinder_ranges, sample_cylinder, spherical_grid
-    from pointing_task.evaluation.policy import model_checkpoints, rollout_motions, task_env
+    from pointing_task.evaluation.policy import load_actor, model_checkpoints, rollout_motions, task_env
     from pointing_task.registry import make_env_cfg
 
     torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))
@@ -71,10 +67,7 @@ def main(argv=None) -> int:
     for ck in checkpoints:
         row = {"checkpoint": int(ck.stem.split("_")[1])}
         for name, t in sets.items():
-            with contextlib.redirect_stdout(io.StringIO()):
-                runner = OnPolicyRunner(envs[name], copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
-            runner.load(str(ck), load_cfg={"actor": True, "discriminator": False}, map_location="cpu")
-            s = gesture_scores(rollout_motions(runner.get_inference_policy(), envs[name], t), t, peak)
+            s = gesture_scores(rollout_motions(load_actor(run, envs[name], ck), envs[name], t), t, peak)
             row.update({f"{name}_score": s["score"], f"{name}_r_pt": s["mean_r_pt"],
                         f"{name}_median_deg": s["median_angle_deg"]})
         rows.append(row)

@@ -38,7 +38,7 @@ def clips_peak_speed(clips) -> float:
 
 def gesture_scores(motions, targets: np.ndarray, peak_limit: float | None = None) -> dict:
     """Accuracy, structure and motion quality of gestures at their targets (the evaluation's measures:
-    the median acceleration RMS, the p95 peak speed and free-arm excursion, the mean high-frequency
+    the median acceleration RMS, the p95 peak speed, peak acceleration and free-arm excursion, the mean high-frequency
     share, the median raise onset). With ``peak_limit`` (m/s), each gesture's score is scaled by min(1, peak_limit / its peak
     wrist speed) · min(1, FREE_ARM_LIMIT_M / its free arm's excursion) (module docstring)."""
     acc = [m.accuracy(t) for m, t in zip(motions, targets)]
@@ -59,6 +59,7 @@ def gesture_scores(motions, targets: np.ndarray, peak_limit: float | None = None
             "score": float((r * (1 + back) / 2 * smooth).mean()),
             "wrist_accel_rms_mps2": quality["wrist_accel_rms_mps2"]["median"],
             "peak_wrist_speed_p95_mps": quality["peak_wrist_speed_mps"]["p95"],
+            "peak_wrist_accel_p95_mps2": quality["peak_wrist_accel_mps2"]["p95"],
             "free_arm_excursion_p95_m": quality["free_arm_excursion_m"]["p95"],
             "high_frequency_power": quality["high_frequency_power"]["mean"],
             "raise_onset_median_s": quality["raise_onset_s"]["median"]}

@@ -213,6 +213,16 @@ class PointingEnvCfg:
     (first order; 0.5 at 30 Hz is a ~3.3 Hz cut-off). The filter starts at the start pose at a reset.
     ``motion_imitation``'s action filter does this against jerky actions (ours, session 19: against the
     first step's kick of the one-policy variant). 0: off."""
+    start_ramp_s: float = 0.0
+    """> 0: over the first ``start_ramp_s`` seconds of an episode that starts at its clip's start (at
+    rest; every evaluation gesture does), the PD target is start + w·(target − start), start the PD
+    target that holds the start pose, target the policy's (after ``action_filter``), w = 3τ² − 2τ³ of
+    τ = (time since the reset + one step) / start_ramp_s: the policy takes the arm over smoothly.
+    Episodes that start mid-clip (``random_start_fraction``) are not ramped: their arm is moving.
+    Ours (session 23): every shipped AMP policy sets the wrist off from rest at ~1.2 m/s in its first
+    control step (~36 m/s²; the clips at most ~12 m/s² at 30 fps), with or without the action
+    filter; a smooth servo start is a controller's property, not something to learn from the 0.3 %
+    of samples that are first steps. 0: off."""
     overspeed_weight: float = 0.0
     """> 0: subtract this × max(0, v − v_clips)² (v in m/s) from r_G, where v is the pointing wrist's
     speed over the control step and v_clips the fastest the task's clips' pointing wrists move over
@@ -297,6 +307,8 @@ class PointingEnvCfg:
             bad("action_rate_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.action_filter < 1.0):
             bad("action_filter", "must be in [0, 1)")
+        if not (0.0 <= self.start_ramp_s <= 2.0):
+            bad("start_ramp_s", "must be in [0, 2] seconds")
         if not (0.0 <= self.overspeed_weight < math.inf):
             bad("overspeed_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.overaccel_weight < math.inf):

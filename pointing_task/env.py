@@ -258,8 +258,11 @@ class PointingVecEnv(VecEnv):
         self.episode_length_buf = self._episode_buf_ref = torch.zeros(n, dtype=torch.long, device=self.device)
         self._steps = np.zeros(n, dtype=np.int64)
         self._limit = np.ones(n, dtype=np.int64)
+        self._clip_end = np.ones(n, dtype=np.int64)  # control steps from the episode's start to its clip's end
         self._clip = np.zeros(n, dtype=np.int64)
         self._time = np.zeros(n, dtype=np.float64)
+        self._start_ctrl = np.zeros((n, m.nu))  # the PD target that holds the episode's start pose (start_ramp_s)
+        self._rest_start = np.zeros(n, dtype=bool)  # the episode started at its clip's start (start_ramp_s)
         self._targets = np.zeros((n, 3), dtype=np.float64)
         self._hold_best = np.zeros(n, dtype=np.float64)  # best r_pt in this episode's hold so far
         self._start_r_pt = np.zeros(n, dtype=np.float64)  # r_pt of the episode's start pose (rest_after_point)
@@ -384,6 +387,8 @@ class PointingVecEnv(VecEnv):
         self._qvel[ids] = qvel
         start_ctrl = qpos[:, self._hinge_q][:, self._act_hinge]
         self._ctrl[ids] = start_ctrl  # hold the initial pose
+        self._start_ctrl[ids] = start_ctrl
+        self._rest_start[ids] = times <= 1e-9
         # the action history starts at the action that holds the start pose: no rate penalty at a reset
         clip = self.cfg.action_clip
         start_action = np.clip((start_ctrl - self._act_offset) / self._act_scale, -clip, clip)
@@ -408,6 +413,8 @@ class PointingVecEnv(VecEnv):
                                                 rows[np.arange(k), self._wrist[hand]], targets)
         self._limit[ids] = np.maximum(1, np.ceil(
             (lib.clip_duration[clip_ids] + self.cfg.episode_margin_s - times) / self.step_dt - 1e-9)).astype(np.int64)
+        self._clip_end[ids] = np.minimum(self._limit[ids], np.maximum(1, np.ceil(
+            (lib.clip_duration[clip_ids] - times) / self.step_dt - 1e-9)).astype(np.int64))
         self._amp_features(ids, self._amp)
 
     # ------------------------------------------------------------- observing
@@ -476,6 +483,12 @@ class PointingVecEnv(VecEnv):
                               self._action_before, self._action_rate)
         if cfg.action_filter > 0:
             self._ctrl[:] = cfg.action_filter * target_before + (1.0 - cfg.action_filter) * self._ctrl
+        if cfg.start_ramp_s > 0:  # the policy takes the arm over smoothly from a rest start
+            tau = np.minimum((self._time + self.step_dt) / cfg.start_ramp_s, 1.0)
+            ramp = np.flatnonzero(self._rest_start & (tau < 1.0))
+            if len(ramp):
+                w = (3.0 * tau[ramp] ** 2 - 2.0 * tau[ramp] ** 3)[:, None]
+                self._ctrl[ramp] = self._start_ctrl[ramp] + w * (self._ctrl[ramp] - self._start_ctrl[ramp])
         self._batch.step(nstep=cfg.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         # r_G is a function of s_t+1, so it is gated at the new time (the kernel advances the clocks)
         self._stats = StepStats(*kernels.evaluate_step(
@@ -588,6 +601,12 @@ class PointingVecEnv(VecEnv):
     def episode_steps(self) -> np.ndarray:
         """(num_envs,) the episode length of each env's current episode, control steps (clip + margin)."""
         return self._limit.copy()
+
+    @property
+    def clip_steps(self) -> np.ndarray:
+        """(num_envs,) control steps from the current episode's start to its reference clip's end (the
+        episode runs ``episode_margin_s`` past it: :attr:`episode_steps`)."""
+        return self._clip_end.copy()
 
     @property
     def clip_ids(self) -> np.ndarray:

@@ -261,6 +261,35 @@ def test_action_filter_blends_the_pd_target_from_the_start_pose():
         make_vec_env("Pointing-All-v0", 2, seed=0, action_filter=1.0, **REST)
 
 
+def test_start_ramp_hands_the_arm_over_smoothly_from_a_rest_start():
+    cfg = dict(REST, random_start_fraction=0.0)
+    plain = make_vec_env("Pointing-All-v0", 4, seed=0, **cfg)
+    ramped = make_vec_env("Pointing-All-v0", 4, seed=0, start_ramp_s=0.3, **cfg)
+    start = ramped._ctrl.copy()
+    np.testing.assert_allclose(start, plain._ctrl)
+    assert ramped._rest_start.all()
+    gen = torch.Generator().manual_seed(0)
+    dt = ramped.step_dt
+    for k in range(12):  # 0.4 s: the ramp (0.3 s = 9 steps at 30 Hz) and past it
+        a = torch.clamp(0.5 * torch.randn(4, plain.num_actions, generator=gen), -1, 1)
+        plain.advance(a)
+        ramped.advance(a)
+        tau = min((k + 1) * dt / 0.3, 1.0)  # step k's target acts over [k·dt, (k+1)·dt]
+        w = 3 * tau ** 2 - 2 * tau ** 3  # first step: τ = 1/9, w = 3/81 − 2/729 = 0.0343
+        np.testing.assert_allclose(ramped._ctrl, start + w * (plain._ctrl - start), rtol=1e-12, atol=1e-12)
+    assert w == 1.0
+    # an episode that starts mid-clip is moving already: never ramped
+    mid = make_vec_env("Pointing-All-v0", 4, seed=0, start_ramp_s=0.3, **dict(REST, random_start_fraction=1.0))
+    mid_plain = make_vec_env("Pointing-All-v0", 4, seed=0, **dict(REST, random_start_fraction=1.0))
+    assert not mid._rest_start.any()
+    a = torch.full((4, mid.num_actions), 0.5)
+    mid.advance(a)
+    mid_plain.advance(a)
+    np.testing.assert_allclose(mid._ctrl, mid_plain._ctrl)
+    with pytest.raises(ValueError, match="start_ramp_s"):
+        make_vec_env("Pointing-All-v0", 2, seed=0, start_ramp_s=-0.1, **REST)
+
+
 def test_free_arm_limit_by_hand():
     base = make_vec_env("Pointing-All-v0", 6, seed=2, **REST)
     free = make_vec_env("Pointing-All-v0", 6, seed=2, free_arm_weight=20.0, **REST)

@@ -564,10 +564,18 @@ def test_a_trimmed_lead_in_starts_every_clock_shortly_before_the_raise():
     motions = rollout_motions(lambda obs: torch.zeros(4, trim.num_actions), trim, targets)
     stand = np.rint(trim.clip_lead_in_s * trim.cfg.control_hz).astype(int)
     assert np.all(stand > 0)
-    for m, n, steps in zip(motions, stand, trim.episode_steps):
+    # the gesture ends with its clip: the episode's 0.5 s margin (15 steps at 30 Hz) is not part of it
+    np.testing.assert_array_equal(trim.clip_steps, trim.episode_steps - 15)
+    np.testing.assert_array_equal(trim.clip_steps, np.ceil(trim.library.clip_duration[trim.clip_ids] * 30 - 1e-9))
+    for m, n, steps in zip(motions, stand, trim.clip_steps):
         assert len(m.keypoints) == n + steps + 1
         np.testing.assert_array_equal(m.keypoints[:n + 1], np.repeat(m.keypoints[:1], n + 1, axis=0))
         assert np.all(m.qpos[:n + 1] == m.qpos[0])
+    longer = rollout_motions(lambda obs: torch.zeros(4, trim.num_actions), trim, targets, through_margin=True)
+    for m, whole_episode, n in zip(longer, trim.episode_steps, stand):
+        assert len(m.keypoints) == n + whole_episode + 1
+    for short, long in zip(motions, longer):  # the same gesture, the margin's frames after it
+        np.testing.assert_allclose(short.keypoints, long.keypoints[:len(short.keypoints)], atol=1e-12)
     with pytest.raises(ValueError, match="lead_in_keep_s"):
         PointingEnvCfg(lead_in_keep_s=-0.1).check()
 

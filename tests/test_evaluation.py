@@ -93,6 +93,7 @@ def test_gesture_quality_by_hand():
     q = gesture_quality(_two_wrist_motion(right, left, fps))
     # no acceleration, peak speed 1 m/s, excursion max 0.3·sin(π·t) over t = k/30 → 0.3 at t = 0.5
     assert q["wrist_accel_rms_mps2"] == pytest.approx(0.0, abs=1e-9)
+    assert q["peak_wrist_accel_mps2"] == pytest.approx(0.0, abs=1e-9)
     assert q["peak_wrist_speed_mps"] == pytest.approx(1.0)
     assert q["free_arm_excursion_m"] == pytest.approx(0.3)
     assert q["high_frequency_power"] == 0.0  # constant velocity: no power once the mean is removed
@@ -102,6 +103,7 @@ def test_gesture_quality_by_hand():
     zig[:, 0] = 0.01 * (-1.0) ** np.arange(31)
     q = gesture_quality(_two_wrist_motion(zig, left, fps))
     assert q["wrist_accel_rms_mps2"] == pytest.approx(36.0)
+    assert q["peak_wrist_accel_mps2"] == pytest.approx(36.0)
     assert q["peak_wrist_speed_mps"] == pytest.approx(0.6)
     assert q["high_frequency_power"] > 0.99
     # a 60 fps motion is measured at 30 fps: the same straight line gives the same numbers
@@ -114,6 +116,28 @@ def test_gesture_quality_by_hand():
     assert q["free_arm_excursion_m"] == pytest.approx(0.3) and q["peak_wrist_speed_mps"] == pytest.approx(1.0)
     q = gesture_quality(_two_wrist_motion(left, right, fps, hand="right"))
     assert q["free_arm_excursion_m"] == pytest.approx(1.0)
+
+
+def test_a_kick_from_rest_is_a_peak_acceleration_that_a_smooth_raise_lacks():
+    fps = 30.0
+    t = np.arange(61) / fps
+    still = np.zeros((61, 3))
+    # still for 0.5 s (frames 0-15), then at once 1.2 m/s upward: the velocity steps 0 → 1.2 m/s
+    # between the forward differences of frames 14 and 15, a second difference of 1.2 · 30 = 36 m/s²
+    # in that one frame; RMS over the 59 second differences: 36 / √59 = 4.69 m/s²
+    kick = np.zeros((61, 3))
+    kick[:, 2] = 1.2 * np.maximum(t - 0.5, 0.0)
+    q = gesture_quality(_two_wrist_motion(kick, still, fps))
+    assert q["peak_wrist_accel_mps2"] == pytest.approx(36.0)
+    assert q["wrist_accel_rms_mps2"] == pytest.approx(36.0 / math.sqrt(59))
+    assert q["peak_wrist_speed_mps"] == pytest.approx(1.2)
+    # the same 0.6 m in the same second as a minimum-jerk raise (10τ³ − 15τ⁴ + 6τ⁵): its largest
+    # acceleration is 0.6 · 10/√3 ≈ 3.46 m/s² (at τ = 0.5 ∓ √3/6), sampled at 30 fps a little under
+    smooth = np.zeros((61, 3))
+    tau = np.clip(t - 0.5, 0.0, 1.0)
+    smooth[:, 2] = 0.6 * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
+    q = gesture_quality(_two_wrist_motion(smooth, still, fps))
+    assert 3.2 < q["peak_wrist_accel_mps2"] <= 0.6 * 10 / math.sqrt(3) + 1e-9
 
 
 def test_rest_gap_is_where_the_pointing_wrist_ends():
@@ -152,13 +176,14 @@ def test_raise_onset_is_when_the_wrist_leaves_its_start():
 
 
 def test_motion_quality_summaries():
-    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0, 0.9, 0.01))) for v in range(1, 21)]
+    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0, 0.9, 0.01, 3.0 * v))) for v in range(1, 21)]
     assert all(len(r) == len(QUALITY_MEASURES) for r in rows)
     s = motion_quality(rows)
     # 1 … 20: mean 10.5, median 10.5, p95 by linear interpolation 1 + 0.95·19 = 19.05, max 20
     assert s["wrist_accel_rms_mps2"] == pytest.approx({"mean": 10.5, "median": 10.5, "p95": 19.05, "max": 20.0})
     assert s["peak_wrist_speed_mps"]["p95"] == pytest.approx(38.1)
     assert s["free_arm_excursion_m"]["max"] == pytest.approx(0.1)
+    assert s["peak_wrist_accel_mps2"]["p95"] == pytest.approx(57.15)
 
 
 def test_grid_size_and_limits(shipped):

@@ -24,7 +24,11 @@
   clips wait 0.6–1.2 s). Last, the rest gap: how far from where it started the pointing wrist ends (m).
   Every clip ends within 6 mm of its start; a gesture counts as retracted under 10 cm
   (``accuracy.RETRACTED_M``), and an arm that stops 8 cm short passes that test while it visibly
-  does not come back: the gap shows it.
+  does not come back: the gap shows it. And the peak acceleration: the pointing wrist's largest
+  second difference (m/s²). A wrist that sets off from rest at 1.2 m/s within one control step (a
+  kick: 36 m/s² in that step, where the clips' largest is ~12 at 30 fps) spreads into the median
+  acceleration RMS as a few per cent, and its peak speed is below the stroke's: this measure shows
+  it (ours, session 23: every shipped AMP policy does it at its first step).
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ ONSET_DISTANCE_M = 0.05
 """m: the pointing wrist this far from where it started marks the raise's onset (the clips' idle sway
 is under 1 cm)."""
 QUALITY_MEASURES = ("wrist_accel_rms_mps2", "peak_wrist_speed_mps", "free_arm_excursion_m", "high_frequency_power",
-                    "raise_onset_s", "rest_gap_m")
+                    "raise_onset_s", "rest_gap_m", "peak_wrist_accel_mps2")
 """The per-gesture columns of :func:`motion_quality`."""
 
 
@@ -121,7 +125,7 @@ def naturalness(motions, gt_motions) -> dict:
 
 
 def gesture_quality(motion) -> dict:
-    """The six motion-quality measures of one gesture (module docstring), at 30 fps.
+    """The seven motion-quality measures of one gesture (module docstring), at 30 fps.
 
     Returns:
         {measure: float} with the keys of :data:`QUALITY_MEASURES`.
@@ -134,6 +138,7 @@ def gesture_quality(motion) -> dict:
     accel = np.diff(velocity, axis=0) * FPS
     accel_rms = float(np.sqrt(np.mean(np.sum(accel ** 2, axis=1)))) if len(accel) else 0.0
     peak = float(np.linalg.norm(velocity, axis=1).max()) if len(velocity) else 0.0
+    kick = float(np.linalg.norm(accel, axis=1).max()) if len(accel) else 0.0
     excursion = float(np.linalg.norm(free_wrist - free_wrist[0], axis=1).max())
     high = 0.0
     if len(velocity) >= 8:
@@ -142,7 +147,7 @@ def gesture_quality(motion) -> dict:
         total = power.sum()
         # a velocity constant to rounding error has no spectrum to share out (1e-10 (m/s)²/Hz)
         high = float(power[freq > HIGH_FREQUENCY_HZ].sum() / total) if total > 1e-10 else 0.0
-    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist), rest_gap(wrist))))
+    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist), rest_gap(wrist), kick)))
 
 
 def raise_onset(wrist: np.ndarray, fps: float = FPS) -> float:

@@ -1,9 +1,14 @@
 """Physics-based systems: trained policies rolled out in the pointing environment, all targets at once.
 
 ``rollout_motions(policy, env, targets)`` resets one env per target (``reset_to``: the target exactly,
-timing and initial pose from the nearest clip of the task), runs the deterministic policy for the
-episode length and records every keypoint (the model's sites) at the control rate; with the env's
-``trim_lead_in``, the stand the nearest clip dropped comes first, as the start pose held still. ``PolicySystem``
+timing and initial pose from the nearest clip of the task), runs the deterministic policy until that
+clip's end and records every keypoint (the model's sites) at the control rate; with the env's
+``trim_lead_in``, the stand the nearest clip dropped comes first, as the start pose held still. The
+gesture spans its clip, as GT-NN's (the clip itself) does: the episode's ``episode_margin_s`` past the
+clip is a training device (time to settle while the rest reward pays), not part of the gesture, and a
+retraction that is not done by the clip's end counts as not done. Ours (session 23): the margin's
+0.5 s of standing still was 10 % of every gesture's windows in the Fréchet distance, where neither
+the clips nor GT-NN have it (amp_pfnn_8: 3.3× GT-NN's with it, 2.4× without; docs/learner.md). ``PolicySystem``
 loads the checkpoints of a ``pointing train`` run folder (one policy, or one per cluster) and sends
 each target to the policy of its nearest training target's cluster (paper).
 """
@@ -38,11 +43,12 @@ def _full_body_qpos(env, qpos: np.ndarray) -> np.ndarray:
 
 
 def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None,
-                    progress: Callable[[float], None] | None = None) -> list[Motion]:
-    """Roll the policy out for every target in parallel (``env.num_envs == len(targets)``);
+                    progress: Callable[[float], None] | None = None, through_margin: bool = False) -> list[Motion]:
+    """Roll the policy out for every target in parallel (``env.num_envs == len(targets)``) until each
+    env's clip ends (``through_margin``: until its episode ends, the margin after the clip included);
     ``progress(fraction done)`` after each quarter of the steps."""
     obs = env.reset_to(targets)
-    limit = env.episode_steps
+    limit = env.episode_steps if through_margin else env.clip_steps
     steps = int(limit.max())
     names = keypoint_names(env.cfg.embodiment)
     site_ids = [env.model.site(n).id for n in names]
@@ -102,14 +108,16 @@ def task_env(run: str | Path, num_envs: int):
     return make_vec_env(config["task"], num_envs, **trained_env_overrides(config))
 
 
-def load_actor(run: str | Path, env):
-    """The deterministic policy of a trained task folder, built for ``env`` (a :func:`task_env`)."""
+def load_actor(run: str | Path, env, checkpoint: str | Path | None = None):
+    """The deterministic policy of a trained task folder, built for ``env`` (a :func:`task_env`): its
+    kept ``policy.pt``, or ``checkpoint`` (one of its :func:`model_checkpoints`, for diagnostics)."""
     from rsl_rl.runners import OnPolicyRunner
 
     config = yaml.safe_load((Path(run) / "config.yaml").read_text())
     with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the resolved obs sets and models
         runner = OnPolicyRunner(env, copy.deepcopy(config["train_cfg"]), log_dir=None, device="cpu")
-    runner.load(str(policy_checkpoint(run)), load_cfg={"actor": True, "discriminator": False}, map_location="cpu")
+    path = policy_checkpoint(run) if checkpoint is None else Path(checkpoint)
+    runner.load(str(path), load_cfg={"actor": True, "discriminator": False}, map_location="cpu")
     return runner.get_inference_policy()
 
 

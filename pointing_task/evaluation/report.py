@@ -330,20 +330,20 @@ def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
             return "–"
         return f"{value / gt[measure][stat]:.1f}×"
 
-    rows = [["clips (train)", f"{clips['wrist_accel_rms_mps2']['median']:.1f}", "",
+    rows = [["clips (train)", f"{clips['wrist_accel_rms_mps2']['median']:.1f}", "", _kick(clips, clips),
              f"{clips['peak_wrist_speed_mps']['p95']:.2f} (max {clips['peak_wrist_speed_mps']['max']:.2f})", "",
              f"{clips['free_arm_excursion_m']['p95'] * 100:.1f}", f"{clips['high_frequency_power']['mean']:.1%}",
              _onset(clips), _rest_gap(clips)]]
     for name in systems:
         q = quality[name]
         rows.append([name, f"{q['wrist_accel_rms_mps2']['median']:.1f}", ratio(name, "wrist_accel_rms_mps2", "median"),
-                     f"{q['peak_wrist_speed_mps']['p95']:.2f}",
+                     _kick(q, clips), f"{q['peak_wrist_speed_mps']['p95']:.2f}",
                      f"{q['peak_wrist_speed_mps']['p95'] / clips['peak_wrist_speed_mps']['max']:.2f}×",
                      f"{q['free_arm_excursion_m']['p95'] * 100:.1f}", f"{q['high_frequency_power']['mean']:.1%}",
                      _onset(q), _rest_gap(q)])
     return ("Motion quality over the grid's gestures (chatter, jerk, free arm)",
-            ["system", "accel RMS", "× GT-NN", "peak speed p95", "× clips max", "free arm p95", "> 5 Hz", "onset",
-             "rest gap"],
+            ["system", "accel RMS", "× GT-NN", "peak accel p95", "peak speed p95", "× clips max", "free arm p95",
+             "> 5 Hz", "onset", "rest gap"],
             rows,
                 "Every gesture resampled to 30 fps. accel RMS: the pointing wrist's second differences, median "
                 "over gestures (m/s²). peak speed: its largest forward-difference speed, 95th percentile over "
@@ -353,7 +353,21 @@ def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
                 "the median time until the pointing wrist is 5 cm from where it started (s; the clips wait "
                 "through a lead-in, an arm that sets off at once shows here). rest gap: how far from where it "
                 "started the pointing wrist ends, median / 95th percentile (cm; a gesture counts as retracted "
-                "under 10 cm, the clips end within 0.6 cm).")
+                "under 10 cm, the clips end within 0.6 cm). peak accel: the pointing wrist's largest second "
+                "difference, 95th percentile over gestures (m/s²; the clips' row: theirs, with their largest), "
+                "× the clips' largest: a wrist kicked from rest within one control step shows here, where "
+                "the median accel RMS spreads it over the gesture.")
+
+
+def _kick(quality: dict, clips: dict) -> str:
+    """The p95 peak acceleration (m/s²) of a motion-quality summary against the clips' largest, or "–"
+    for one from before the measure existed."""
+    kick, top = quality.get("peak_wrist_accel_mps2"), clips.get("peak_wrist_accel_mps2")
+    if kick is None or top is None:
+        return "–"
+    if quality is clips:
+        return f"{kick['p95']:.1f} (max {top['max']:.1f})"
+    return f"{kick['p95']:.1f} ({kick['p95'] / top['max']:.1f}×)"
 
 
 def _rest_gap(quality: dict) -> str:
