@@ -55,7 +55,7 @@ def _column_widths(header: list[str], rows: list[list[str]]) -> list[float]:
 
 
 def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note: str = "",
-                drop_constant: bool = True) -> None:
+                drop_constant: bool = True, row_scale: float = 1.4) -> None:
     if drop_constant:
         header, rows = _drop_constant_columns(header, rows)
     fig = plt.figure(figsize=A4)
@@ -66,7 +66,7 @@ def _table_page(pdf, title: str, header: list[str], rows: list[list[str]], note:
                      colWidths=_column_widths(header, rows))
     table.auto_set_font_size(False)
     table.set_fontsize(8)
-    table.scale(1.0, 1.4)
+    table.scale(1.0, row_scale)
     if note:
         fig.text(0.06, 0.2, note, fontsize=8, wrap=True, va="top")
     pdf.savefig(fig)
@@ -751,15 +751,20 @@ def _seeds_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[str
         cells = [m]
         for n in names:
             v = seeds[n]["measures"].get(m)
-            cells.append("–" if v is None else f"{v['mean']:.3f} ± {v['sd']:.3f} (" +
-                         ", ".join(f"{x:.3f}" for x in v["values"]) + ")")
+            cells.append("–" if v is None else f"{_seed_number(v['mean'])} ± {_seed_number(v['sd'])}\n(" +
+                         ", ".join(_seed_number(x) for x in v["values"]) + ")")
         rows.append(cells)
     header = ["measure"] + [f"{n} ({len(seeds[n]['seeds'])} seeds)" for n in names]
     _table_page(pdf, "Seeds: mean ± sd over training seeds (each seed in brackets)", header, rows,
                 note="Each system trained with several seeds (pointing train --seeds N) is evaluated seed by seed; "
                      "everywhere else in this report its numbers are the means over its seeds, and its 95 % "
                      "intervals are Student-t intervals over the seeds (the seed is the unit), not over grid points.",
-                drop_constant=False)
+                drop_constant=False, row_scale=2.6)
+
+
+def _seed_number(x: float) -> str:
+    """A seeds-table number: 3 decimals below 10 (r_pt, metres, fractions), 1 above (m/s²)."""
+    return f"{x:.3f}" if abs(x) < 10 else f"{x:.1f}"
 
 
 REPORT_PAGES = (_verdict_page, _summary_page, _seeds_page, _training_and_motion_page, _accuracy_box_page,
