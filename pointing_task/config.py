@@ -236,6 +236,13 @@ class PointingEnvCfg:
     before an episode's first step is its clip's there. Ours (session 19): the one-policy variant kicks
     its wrist from rest to ~1.9 m/s in the first control step (~57 m/s²; the clips at most ~12.5).
     0: off."""
+    hold_still_weight: float = 0.0
+    """> 0: while the clip holds (clip time after the step in [hold start, hold end]), subtract this ×
+    max(0, v − v_hold)² (v in m/s) from r_G, where v is the pointing wrist's speed over the control
+    step and v_hold the fastest any of the task's clips moves its pointing wrist over one control step
+    within its hold (``PointingEnv.hold_speed_limit_mps``). Ours (session 24): the shipped policies
+    drift back 0.1–0.2 m/s through the hold (the clips 0.02) with the forearm still on the target:
+    r_pt keeps paying, and the retraction's share of the way back is then ahead of its cap. 0: off."""
     free_arm_weight: float = 0.0
     """> 0: subtract this × max(0, d − d_clips)² (d in m) from r_G, where d is how far the free
     (non-pointing) wrist is from where the clip's free wrist starts, and d_clips the farthest any of the
@@ -313,6 +320,8 @@ class PointingEnvCfg:
             bad("overspeed_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.overaccel_weight < math.inf):
             bad("overaccel_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.hold_still_weight < math.inf):
+            bad("hold_still_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.free_arm_weight < math.inf):
             bad("free_arm_weight", "must be a finite number ≥ 0")
         if self.nthread < 0:

@@ -52,10 +52,15 @@ def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
     return np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
 
 
-def _control_step_speed(clip, control_hz: float) -> float:
+def _control_step_speed(clip, control_hz: float, hold: bool = False) -> float:
     """The fastest the clip's pointing wrist moves over one control step (1/control_hz s), m/s:
-    forward differences at the control rate (as the evaluation measures it)."""
+    forward differences at the control rate (as the evaluation measures it). ``hold``: only the steps
+    that start and end within the clip's hold (its ``phase_bounds[1]`` to ``[2]``)."""
     x = _control_rate_wrist(clip, control_hz)
+    if hold:
+        step = clip.fps / control_hz
+        t = np.arange(len(x)) * step  # the control-rate samples' clip frames
+        x = x[(t >= clip.phase_bounds[1]) & (t <= clip.phase_bounds[2])]
     return float(np.linalg.norm(np.diff(x, axis=0), axis=1).max() * control_hz) if len(x) > 1 else 0.0
 
 
@@ -193,6 +198,9 @@ class PointingVecEnv(VecEnv):
         self.wrist_accel_limit_mps2 = max(_control_step_accel(c, cfg.control_hz) for c in self.library.clips)
         """The largest change of velocity per second any of the task's clips shows in its pointing
         wrist at the control rate, m/s² (``overaccel_weight``)."""
+        self.hold_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, hold=True) for c in self.library.clips)
+        """The fastest any of the task's clips moves its pointing wrist over one control step within
+        its hold, m/s (``hold_still_weight``)."""
         self.free_arm_limit_m = max(_free_arm_excursion(c) for c in self.library.clips)
         """The farthest any of the task's clips takes its free wrist from where it starts, m
         (``free_arm_weight``)."""
@@ -273,6 +281,7 @@ class PointingVecEnv(VecEnv):
         self._action_rate = np.zeros(n)
         self._wrist_velocity = np.zeros((n, 3))  # the pointing wrist's over the last control step (overaccel)
         self._overspeed = np.zeros(n)
+        self._hold_excess = np.zeros(n)
         self._overaccel = np.zeros(n)
         self._free_excess = np.zeros(n)
         self._amp = np.zeros((n, self._amp_width), dtype=np.float32)  # the kernel's φ(s), no target
@@ -472,7 +481,7 @@ class PointingVecEnv(VecEnv):
         if cfg.mirror_left:  # the policy acted in the mirrored frame of its left-hand episodes
             rows = np.flatnonzero(~self._clip_right[self._clip])
             a[rows] = mirror_actions(a[rows], self._act_offset, self._act_scale, *self._act_mirror, cfg.action_clip)
-        moves = cfg.overspeed_weight > 0 or cfg.overaccel_weight > 0
+        moves = cfg.overspeed_weight > 0 or cfg.overaccel_weight > 0 or cfg.hold_still_weight > 0
         if moves:  # the pointing wrist before the step (site_xpos is current; no reset until after it)
             wrist_site = self._wrist[self._clip_right[self._clip].astype(np.int64)]
             wrist_before = self._site_xpos[self._all_rows, wrist_site]
@@ -512,6 +521,12 @@ class PointingVecEnv(VecEnv):
                 self._overaccel = np.maximum(accel - self.wrist_accel_limit_mps2, 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.overaccel_weight * self._overaccel ** 2)
                 self._wrist_velocity[:] = velocity  # a reset (after this step) sets its env's from the clip
+            if cfg.hold_still_weight > 0:  # still while the clip holds (its clock is after the step now)
+                clip = self._clip
+                holding = (self._time >= self._hold[1][clip]) & (self._time <= self._hold[2][clip])
+                self._hold_excess = np.where(holding, np.maximum(
+                    np.linalg.norm(velocity, axis=1) - self.hold_speed_limit_mps, 0.0), 0.0)
+                o["goal"] -= np.where(blown, 0.0, cfg.hold_still_weight * self._hold_excess ** 2)
         if cfg.free_arm_weight > 0:  # the free wrist farther from its start than any clip's goes
             free_site = self._wrist[1 - self._clip_right[self._clip].astype(np.int64)]
             d = np.linalg.norm(self._site_xpos[self._all_rows, free_site] - self._free_rest[self._clip], axis=1)
@@ -553,6 +568,8 @@ class PointingVecEnv(VecEnv):
                "/env/falls": float(stats.falls), "/env/action_rate": float(self._action_rate.mean())}
         if self.cfg.overspeed_weight > 0:
             log["/env/overspeed_mps"] = float(self._overspeed.mean())
+        if self.cfg.hold_still_weight > 0:
+            log["/env/hold_excess_mps"] = float(self._hold_excess.mean())
         if self.cfg.overaccel_weight > 0:
             log["/env/overaccel_mps2"] = float(self._overaccel.mean())
         if self.cfg.free_arm_weight > 0:

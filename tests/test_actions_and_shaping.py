@@ -325,3 +325,36 @@ def test_free_arm_limit_by_hand():
         torch.testing.assert_close(still.step(zero)[1], plain.step(zero)[1])
     with pytest.raises(ValueError, match="free_arm_weight"):
         make_vec_env("Pointing-All-v0", 2, free_arm_weight=-1.0, **REST)
+
+
+def test_hold_still_penalty_by_hand():
+    cfg = {**REST, "random_start_fraction": 1.0}
+    base = make_vec_env("Pointing-All-v0", 8, seed=2, **cfg)
+    still = make_vec_env("Pointing-All-v0", 8, seed=2, hold_still_weight=2.0, **cfg)
+    limits = []
+    for c in still.library.clips:  # the limit: the clips' fastest control step inside their hold
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        step = int(round(c.fps / still.cfg.control_hz))
+        frames = np.arange(0, len(w), step)
+        inside = frames[(frames >= c.phase_bounds[1]) & (frames <= c.phase_bounds[2])]
+        limits.append(np.linalg.norm(w[inside[1:]] - w[inside[:-1]], axis=1).max() * still.cfg.control_hz)
+    assert still.hold_speed_limit_mps == pytest.approx(max(limits), rel=1e-9)
+    assert 0.0 < still.hold_speed_limit_mps < 0.2 < still.wrist_speed_limit_mps  # the clips hold still
+    gen = torch.Generator().manual_seed(0)
+    paid = spared = 0
+    for _ in range(16):
+        hand = still._clip_right[still._clip].astype(np.int64)
+        before = still._site_xpos[np.arange(8), still._wrist[hand]].copy()
+        clip = still._clip.copy()
+        a = torch.clamp(0.3 * torch.randn(8, base.num_actions, generator=gen), -1, 1)
+        _, r, _, _ = base.step(a)
+        _, r_still, _, _ = still.step(a)
+        v = np.linalg.norm(still._site_xpos[np.arange(8), still._wrist[hand]] - before, axis=1) / still.step_dt
+        live = still._steps > 0
+        t = np.where(live, still._time, -1.0)  # the clip time after the step
+        holding = (t >= still._hold[1][clip]) & (t <= still._hold[2][clip])
+        expected = np.where(holding, 2.0 * np.maximum(v - still.hold_speed_limit_mps, 0.0) ** 2, 0.0)
+        np.testing.assert_allclose((r - r_still).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        paid += int((expected[live] > 0).sum())
+        spared += int((live & ~holding & (v > still.hold_speed_limit_mps)).sum())
+    assert paid > 0 and spared > 0  # a moving wrist pays in the hold only
