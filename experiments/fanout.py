@@ -163,9 +163,8 @@ def run_pooled(work: list[tuple[dict, Job, bool]], workers: int, ray_address: st
             done(label(exp, job), _job_or_error(exp, job, threads, resume, device))
     else:
         import concurrent.futures
-        import multiprocessing
 
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with local_pool(workers) as pool:
             futures = {pool.submit(_job_or_error, exp, job, threads, resume, device): label(exp, job)
                        for exp, job, resume in work}
             for future in concurrent.futures.as_completed(futures):
@@ -175,6 +174,31 @@ def run_pooled(work: list[tuple[dict, Job, bool]], workers: int, ray_address: st
                     outcome = (None, f"{type(e).__name__}: the worker died ({e})")
                 done(futures[future], outcome)
     return results, failures
+
+
+def local_pool(workers: int):
+    """A process pool of ``workers`` spawned workers that end when this process does: a parent killed
+    by a signal runs no clean-up, and its workers would train on, unseen, on the cores of whatever
+    runs next (session 24: two orphans of a stopped run halved a later run's speed for half an hour)."""
+    import concurrent.futures
+    import multiprocessing
+
+    return concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                                  initializer=_die_with_parent, initargs=(os.getpid(),))
+
+
+def _die_with_parent(parent: int, poll_s: float = 1.0) -> None:
+    """In a pool worker: exit at once when the process that started the pool is gone (its parent
+    is then no longer ``parent``)."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
 
 
 def _run_on_ray(work: list[tuple[dict, Job, bool]], threads: int, address: str,

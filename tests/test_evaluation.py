@@ -176,7 +176,7 @@ def test_raise_onset_is_when_the_wrist_leaves_its_start():
 
 
 def test_motion_quality_summaries():
-    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0, 0.9, 0.01, 3.0 * v))) for v in range(1, 21)]
+    rows = [dict(zip(QUALITY_MEASURES, (float(v), 2.0 * v, 0.1, 0.0, 0.9, 0.01, 3.0 * v, 0.001 * v))) for v in range(1, 21)]
     assert all(len(r) == len(QUALITY_MEASURES) for r in rows)
     s = motion_quality(rows)
     # 1 … 20: mean 10.5, median 10.5, p95 by linear interpolation 1 + 0.95·19 = 19.05, max 20
@@ -184,6 +184,7 @@ def test_motion_quality_summaries():
     assert s["peak_wrist_speed_mps"]["p95"] == pytest.approx(38.1)
     assert s["free_arm_excursion_m"]["max"] == pytest.approx(0.1)
     assert s["peak_wrist_accel_mps2"]["p95"] == pytest.approx(57.15)
+    assert s["hold_speed_mps"]["median"] == pytest.approx(0.0105)
 
 
 def test_grid_size_and_limits(shipped):
@@ -398,3 +399,26 @@ def test_report_table_columns_are_as_wide_as_their_text():
     assert w == [8 / 31, 23 / 31]
     # a header of two lines counts its longer line ("median", 6 characters, not 11): 8 / 14 and 6 / 14
     assert _column_widths(["r_pt\nmedian", "back"], [["0.5", "1.00"]]) == [8 / 14, 6 / 14]
+
+
+def test_hold_speed_sees_an_arm_that_drifts_back_through_the_hold():
+    fps = 30.0
+    t = np.arange(91) / fps
+    still = np.zeros((91, 3))
+    # up 0.6 m in 0.5 s (1.2 m/s), held 1.5 s, back down in 0.5 s: the frames within 5 cm of the
+    # 0.6 m reach are the hold's 45 still frames and the stroke frames at 0.55 m and more (speed 1.2
+    # m/s: two on the way up, frames 14-15, and two down), so the median is 0
+    held = np.zeros((91, 3))
+    held[:, 2] = np.interp(t, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.6, 0.0])
+    assert gesture_quality(_two_wrist_motion(held, still, fps))["hold_speed_mps"] == pytest.approx(0.0, abs=1e-9)
+    # the same, drifting back 0.1 m/s through the hold (0.6 → 0.45 m, the forearm could stay on a
+    # target): the frames within 5 cm of the reach are the raise's last and the hold's first 0.5 s,
+    # 15 frames at 0.1 m/s against 2 at 1.2 m/s: the median is 0.1 m/s
+    drift = np.zeros((91, 3))
+    drift[:, 2] = np.interp(t, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.45, 0.0])
+    assert gesture_quality(_two_wrist_motion(drift, still, fps))["hold_speed_mps"] == pytest.approx(0.1)
+    # a 60 fps motion is measured at 30 fps
+    t60 = np.arange(181) / 60.0
+    drift60 = np.zeros((181, 3))
+    drift60[:, 2] = np.interp(t60, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.45, 0.0])
+    assert gesture_quality(_two_wrist_motion(drift60, np.zeros((181, 3)), 60.0))["hold_speed_mps"] == pytest.approx(0.1)

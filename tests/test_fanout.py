@@ -2,6 +2,7 @@
 jobs named, the rest finished, --resume continuing only what is missing."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -164,3 +165,50 @@ def test_main_train_two_experiments_on_two_workers(tmp_path):
     assert "tiny_a: trained into runs/tiny_a" in r.stdout and "tiny_b: trained into runs/tiny_b" in r.stdout
     metrics = json.loads((tmp_path / "runs" / "eval" / "metrics.json").read_text())
     assert {"tiny_a", "tiny_b"} <= set(metrics["systems"])
+
+
+_ORPHAN_PARENT = """
+import sys, time
+sys.path.insert(0, {root!r})
+from experiments.fanout import local_pool
+pool = local_pool(1)
+pool.submit(time.sleep, 600)
+while not pool._processes:  # the worker has started
+    time.sleep(0.05)
+print(*pool._processes, flush=True)
+time.sleep(600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether the process runs (a zombie, exited but not yet reaped by whoever adopted it, does not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_killed_runs_pool_workers_end_with_it():
+    import signal
+    import subprocess
+    import time
+
+    root = str(Path(__file__).resolve().parents[1])
+    parent = subprocess.Popen([sys.executable, "-c", _ORPHAN_PARENT.format(root=root)], stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        worker = int(parent.stdout.readline().split()[0])
+        time.sleep(1.0)
+        assert _alive(worker)  # while its parent is
+        parent.send_signal(signal.SIGKILL)  # no clean-up runs
+        parent.wait(10)
+        for _ in range(100):
+            if not _alive(worker):
+                break
+            time.sleep(0.1)
+        else:
+            os.kill(worker, signal.SIGKILL)
+            pytest.fail("the pool's worker outlived its killed parent by 10 s")
+    finally:
+        parent.kill()

@@ -28,7 +28,12 @@
   second difference (m/s²). A wrist that sets off from rest at 1.2 m/s within one control step (a
   kick: 36 m/s² in that step, where the clips' largest is ~12 at 30 fps) spreads into the median
   acceleration RMS as a few per cent, and its peak speed is below the stroke's: this measure shows
-  it (ours, session 23: every shipped AMP policy does it at its first step).
+  it (ours, session 23: every shipped AMP policy does it at its first step). And the hold speed: the
+  pointing wrist's median speed (forward differences) over the frames within :data:`HOLD_BAND_M` of
+  its farthest reach from where it started, i.e. through the hold (m/s). The clips hold at ~0.02 m/s;
+  an arm that drifts back through the hold with the forearm still on the target keeps its accuracy,
+  its acceleration and its peak speed, and shows here (ours, session 24: the shipped AMP policies
+  hold at 0.11–0.13 m/s).
 """
 
 from __future__ import annotations
@@ -50,8 +55,11 @@ below ~3 Hz)."""
 ONSET_DISTANCE_M = 0.05
 """m: the pointing wrist this far from where it started marks the raise's onset (the clips' idle sway
 is under 1 cm)."""
+HOLD_BAND_M = 0.05
+"""m: the frames whose pointing wrist is within this of its farthest reach from where it started are
+the hold (:func:`hold_speed`)."""
 QUALITY_MEASURES = ("wrist_accel_rms_mps2", "peak_wrist_speed_mps", "free_arm_excursion_m", "high_frequency_power",
-                    "raise_onset_s", "rest_gap_m", "peak_wrist_accel_mps2")
+                    "raise_onset_s", "rest_gap_m", "peak_wrist_accel_mps2", "hold_speed_mps")
 """The per-gesture columns of :func:`motion_quality`."""
 
 
@@ -125,7 +133,7 @@ def naturalness(motions, gt_motions) -> dict:
 
 
 def gesture_quality(motion) -> dict:
-    """The seven motion-quality measures of one gesture (module docstring), at 30 fps.
+    """The eight motion-quality measures of one gesture (module docstring), at 30 fps.
 
     Returns:
         {measure: float} with the keys of :data:`QUALITY_MEASURES`.
@@ -147,7 +155,18 @@ def gesture_quality(motion) -> dict:
         total = power.sum()
         # a velocity constant to rounding error has no spectrum to share out (1e-10 (m/s)²/Hz)
         high = float(power[freq > HIGH_FREQUENCY_HZ].sum() / total) if total > 1e-10 else 0.0
-    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist), rest_gap(wrist), kick)))
+    return dict(zip(QUALITY_MEASURES, (accel_rms, peak, excursion, high, raise_onset(wrist), rest_gap(wrist), kick,
+                                       hold_speed(wrist))))
+
+
+def hold_speed(wrist: np.ndarray, fps: float = FPS) -> float:
+    """The median forward-difference speed (m/s) of a (T, 3) wrist trajectory over the frames (with a
+    next frame) within :data:`HOLD_BAND_M` of its farthest distance from its first frame."""
+    if len(wrist) < 2:
+        return 0.0
+    d = np.linalg.norm(wrist - wrist[0], axis=1)[:-1]
+    speed = np.linalg.norm(np.diff(wrist, axis=0), axis=1) * fps
+    return float(np.median(speed[d >= d.max() - HOLD_BAND_M]))
 
 
 def raise_onset(wrist: np.ndarray, fps: float = FPS) -> float:

@@ -333,17 +333,17 @@ def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
     rows = [["clips (train)", f"{clips['wrist_accel_rms_mps2']['median']:.1f}", "", _kick(clips, clips),
              f"{clips['peak_wrist_speed_mps']['p95']:.2f} (max {clips['peak_wrist_speed_mps']['max']:.2f})", "",
              f"{clips['free_arm_excursion_m']['p95'] * 100:.1f}", f"{clips['high_frequency_power']['mean']:.1%}",
-             _onset(clips), _rest_gap(clips)]]
+             _onset(clips), _hold(clips), _rest_gap(clips)]]
     for name in systems:
         q = quality[name]
         rows.append([name, f"{q['wrist_accel_rms_mps2']['median']:.1f}", ratio(name, "wrist_accel_rms_mps2", "median"),
                      _kick(q, clips), f"{q['peak_wrist_speed_mps']['p95']:.2f}",
                      f"{q['peak_wrist_speed_mps']['p95'] / clips['peak_wrist_speed_mps']['max']:.2f}×",
                      f"{q['free_arm_excursion_m']['p95'] * 100:.1f}", f"{q['high_frequency_power']['mean']:.1%}",
-                     _onset(q), _rest_gap(q)])
+                     _onset(q), _hold(q), _rest_gap(q)])
     return ("Motion quality over the grid's gestures (chatter, jerk, free arm)",
             ["system", "accel RMS", "× GT-NN", "peak accel p95", "peak speed p95", "× clips max", "free arm p95",
-             "> 5 Hz", "onset", "rest gap"],
+             "> 5 Hz", "onset", "hold speed", "rest gap"],
             rows,
                 "Every gesture resampled to 30 fps. accel RMS: the pointing wrist's second differences, median "
                 "over gestures (m/s²). peak speed: its largest forward-difference speed, 95th percentile over "
@@ -351,7 +351,10 @@ def _motion_quality_table(metrics: dict, systems: list[str]) -> tuple | None:
                 "distance from where it started, 95th percentile (cm). > 5 Hz: the mean share of the pointing "
                 "wrist's velocity power above 5 Hz (chatter at the 30 Hz control rate sits at 15 Hz). onset: "
                 "the median time until the pointing wrist is 5 cm from where it started (s; the clips wait "
-                "through a lead-in, an arm that sets off at once shows here). rest gap: how far from where it "
+                "through a lead-in, an arm that sets off at once shows here). hold speed: the pointing wrist's "
+                "median speed over the frames within 5 cm of its farthest reach, median over gestures (m/s; the "
+                "clips hold at ~0.02, an arm drifting back through the hold with the forearm on the target "
+                "shows here). rest gap: how far from where it "
                 "started the pointing wrist ends, median / 95th percentile (cm; a gesture counts as retracted "
                 "under 10 cm, the clips end within 0.6 cm). peak accel: the pointing wrist's largest second "
                 "difference, 95th percentile over gestures (m/s²; the clips' row: theirs, with their largest), "
@@ -368,6 +371,12 @@ def _kick(quality: dict, clips: dict) -> str:
     if quality is clips:
         return f"{kick['p95']:.1f} (max {top['max']:.1f})"
     return f"{kick['p95']:.1f} ({kick['p95'] / top['max']:.1f}×)"
+
+
+def _hold(quality: dict) -> str:
+    """The median hold speed (m/s) of a motion-quality summary, or "–" for one from before it existed."""
+    hold = quality.get("hold_speed_mps")
+    return "–" if hold is None else f"{hold['median']:.2f}"
 
 
 def _rest_gap(quality: dict) -> str:
@@ -411,8 +420,10 @@ GLOSSARY = (
     ("motion measures", "per gesture at 30 fps: the pointing wrist's acceleration RMS (second differences), "
                         "its peak speed (forward differences), the free wrist's largest distance from its start, "
                         "the share of wrist-velocity power above 5 Hz (chatter at the 30 Hz control rate "
-                        "is a 15 Hz zig-zag), the raise's onset (until the wrist is 5 cm from its start) and "
-                        "the rest gap (how far from its start the wrist ends)."),
+                        "is a 15 Hz zig-zag), the raise's onset (until the wrist is 5 cm from its start), "
+                        "the rest gap (how far from its start the wrist ends), the peak acceleration (the "
+                        "largest second difference) and the hold speed (the median speed within 5 cm of "
+                        "the wrist's farthest reach)."),
     ("95 % CI", "bootstrap percentile interval (2000 resamples, seeded) over grid points, referential trials "
                 "or gestures; for Spearman r, Fisher's z."),
 )

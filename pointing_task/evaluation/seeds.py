@@ -32,6 +32,7 @@ HEADLINES = {
     "accel median (m/s²)": ("motion_quality", "wrist_accel_rms_mps2", "median"),
     "peak p95 (m/s)": ("motion_quality", "peak_wrist_speed_mps", "p95"),
     "peak accel p95 (m/s²)": ("motion_quality", "peak_wrist_accel_mps2", "p95"),
+    "hold speed median (m/s)": ("motion_quality", "hold_speed_mps", "median"),
     "free arm p95 (m)": ("motion_quality", "free_arm_excursion_m", "p95"),
     "rest gap p95 (m)": ("motion_quality", "rest_gap_m", "p95"),
 }
