@@ -238,11 +238,14 @@ class PointingEnvCfg:
     0: off."""
     hold_still_weight: float = 0.0
     """> 0: while the clip holds (clip time after the step in [hold start, hold end]), subtract this ×
-    max(0, v − v_hold)² (v in m/s) from r_G, where v is the pointing wrist's speed over the control
-    step and v_hold the fastest any of the task's clips moves its pointing wrist over one control step
-    within its hold (``PointingEnv.hold_speed_limit_mps``). Ours (session 24): the shipped policies
-    drift back 0.1–0.2 m/s through the hold (the clips 0.02) with the forearm still on the target:
-    r_pt keeps paying, and the retraction's share of the way back is then ahead of its cap. 0: off."""
+    (1 − exp(−(e / 0.1 m/s)²)) from r_G, e = max(0, v − v_hold), where v is the pointing wrist's
+    speed over the control step and v_hold the fastest any of the task's clips moves its pointing
+    wrist over one control step within its hold (``PointingEnv.hold_speed_limit_mps``). Bounded by
+    the weight: a raise that runs into the clip's hold must not cost more than pointing pays (a
+    squared excess, weight 10, stopped amp_pfnn_8's policies raising: r_pt 0.19–0.28). Ours
+    (session 24): the shipped policies drift back 0.1–0.2 m/s through the hold (the clips 0.02)
+    with the forearm still on the target: r_pt keeps paying, and the retraction's share of the way
+    back is then ahead of its cap. 0: off."""
     free_arm_weight: float = 0.0
     """> 0: subtract this × max(0, d − d_clips)² (d in m) from r_G, where d is how far the free
     (non-pointing) wrist is from where the clip's free wrist starts, and d_clips the farthest any of the

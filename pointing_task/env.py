@@ -44,6 +44,11 @@ from pointing_task.observations import CRITIC_EXTRA, observation_layout
 from pointing_task.symmetry import action_mirror, mirror_actions, observation_mirror
 
 
+HOLD_SIGMA_MPS = 0.1
+"""m/s: ``hold_still_weight``'s scale: an excess speed of this costs 63 % of the weight, one of 0.2
+costs 98 %; bounded, so that a raise that runs into the clip's hold costs at most the weight per step."""
+
+
 def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
     """(T, 3) the clip's pointing wrist resampled at the control rate (linear interpolation)."""
     wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
@@ -526,7 +531,7 @@ class PointingVecEnv(VecEnv):
                 holding = (self._time >= self._hold[1][clip]) & (self._time <= self._hold[2][clip])
                 self._hold_excess = np.where(holding, np.maximum(
                     np.linalg.norm(velocity, axis=1) - self.hold_speed_limit_mps, 0.0), 0.0)
-                o["goal"] -= np.where(blown, 0.0, cfg.hold_still_weight * self._hold_excess ** 2)
+                o["goal"] -= np.where(blown, 0.0, cfg.hold_still_weight * -np.expm1(-(self._hold_excess / HOLD_SIGMA_MPS) ** 2))
         if cfg.free_arm_weight > 0:  # the free wrist farther from its start than any clip's goes
             free_site = self._wrist[1 - self._clip_right[self._clip].astype(np.int64)]
             d = np.linalg.norm(self._site_xpos[self._all_rows, free_site] - self._free_rest[self._clip], axis=1)

@@ -353,7 +353,8 @@ def test_hold_still_penalty_by_hand():
         live = still._steps > 0
         t = np.where(live, still._time, -1.0)  # the clip time after the step
         holding = (t >= still._hold[1][clip]) & (t <= still._hold[2][clip])
-        expected = np.where(holding, 2.0 * np.maximum(v - still.hold_speed_limit_mps, 0.0) ** 2, 0.0)
+        excess = np.maximum(v - still.hold_speed_limit_mps, 0.0)
+        expected = np.where(holding, 2.0 * (1.0 - np.exp(-(excess / 0.1) ** 2)), 0.0)  # at most the weight, 2
         np.testing.assert_allclose((r - r_still).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
         paid += int((expected[live] > 0).sum())
         spared += int((live & ~holding & (v > still.hold_speed_limit_mps)).sum())
