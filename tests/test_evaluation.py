@@ -140,13 +140,18 @@ def test_a_kick_from_rest_is_a_peak_acceleration_that_a_smooth_raise_lacks():
     assert 3.2 < q["peak_wrist_accel_mps2"] <= 0.6 * 10 / math.sqrt(3) + 1e-9
 
 
+def _vertical(frames: int, fps: float, times: list[float], heights: list[float]) -> np.ndarray:
+    """(frames, 3) a wrist moving straight up and down through (time, height) knots, linearly."""
+    x = np.zeros((frames, 3))
+    x[:, 2] = np.interp(np.arange(frames) / fps, times, heights)
+    return x
+
+
 def test_rest_gap_is_where_the_pointing_wrist_ends():
     fps = 30.0
-    t = np.arange(61) / fps
     still = np.zeros((61, 3))
     # up 0.6 m and back down to 8 cm above the start: a gap of 0.08 m (retracted by the 10 cm rule)
-    short = np.zeros((61, 3))
-    short[:, 2] = np.interp(t, [0.0, 0.5, 1.5, 2.0], [0.0, 0.6, 0.6, 0.08])
+    short = _vertical(61, fps, [0.0, 0.5, 1.5, 2.0], [0.0, 0.6, 0.6, 0.08])
     q = gesture_quality(_two_wrist_motion(short, still, fps))
     assert q["rest_gap_m"] == pytest.approx(0.08)
     assert retracted(short)
@@ -403,22 +408,17 @@ def test_report_table_columns_are_as_wide_as_their_text():
 
 def test_hold_speed_sees_an_arm_that_drifts_back_through_the_hold():
     fps = 30.0
-    t = np.arange(91) / fps
     still = np.zeros((91, 3))
     # up 0.6 m in 0.5 s (1.2 m/s), held 1.5 s, back down in 0.5 s: the frames within 5 cm of the
     # 0.6 m reach are the hold's 45 still frames and the stroke frames at 0.55 m and more (speed 1.2
     # m/s: two on the way up, frames 14-15, and two down), so the median is 0
-    held = np.zeros((91, 3))
-    held[:, 2] = np.interp(t, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.6, 0.0])
+    held = _vertical(91, fps, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.6, 0.0])
     assert gesture_quality(_two_wrist_motion(held, still, fps))["hold_speed_mps"] == pytest.approx(0.0, abs=1e-9)
     # the same, drifting back 0.1 m/s through the hold (0.6 → 0.45 m, the forearm could stay on a
     # target): the frames within 5 cm of the reach are the raise's last and the hold's first 0.5 s,
     # 15 frames at 0.1 m/s against 2 at 1.2 m/s: the median is 0.1 m/s
-    drift = np.zeros((91, 3))
-    drift[:, 2] = np.interp(t, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.45, 0.0])
+    drift = _vertical(91, fps, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.45, 0.0])
     assert gesture_quality(_two_wrist_motion(drift, still, fps))["hold_speed_mps"] == pytest.approx(0.1)
     # a 60 fps motion is measured at 30 fps
-    t60 = np.arange(181) / 60.0
-    drift60 = np.zeros((181, 3))
-    drift60[:, 2] = np.interp(t60, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.45, 0.0])
+    drift60 = _vertical(181, 60.0, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.45, 0.0])
     assert gesture_quality(_two_wrist_motion(drift60, np.zeros((181, 3)), 60.0))["hold_speed_mps"] == pytest.approx(0.1)
