@@ -33,7 +33,7 @@
   its farthest reach from where it started, i.e. through the hold (m/s). The clips hold at ~0.02 m/s;
   an arm that drifts back through the hold with the forearm still on the target keeps its accuracy,
   its acceleration and its peak speed, and shows here (ours, session 24: the shipped AMP policies
-  hold at 0.11–0.13 m/s).
+  hold at 0.11–0.16 m/s, seed means).
 """
 
 from __future__ import annotations
