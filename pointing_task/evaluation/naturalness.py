@@ -165,7 +165,7 @@ def hold_speed(wrist: np.ndarray, fps: float = FPS) -> float:
     if len(wrist) < 2:
         return 0.0
     d = np.linalg.norm(wrist - wrist[0], axis=1)[:-1]
-    speed = np.linalg.norm(np.diff(wrist, axis=0), axis=1) * fps
+    speed = wrist_speed(wrist, fps)[:-1]
     return float(np.median(speed[d >= d.max() - HOLD_BAND_M]))
 
 
