@@ -67,9 +67,11 @@ class MotionLibrary:
         clips: the clips (full-body qpos, as in the clip format).
         embodiment: ``"upper_body"`` or ``"full_body"``: which hinges and key keypoints to expose.
         add_mirrors: also add every clip's mirror (for datasets that are not mirrored yet).
+        segment_phase: :meth:`phase` is the segment-aligned phase (see there), not t / T_clip.
     """
 
-    def __init__(self, clips: Sequence[Clip], embodiment: str = "upper_body", add_mirrors: bool = False):
+    def __init__(self, clips: Sequence[Clip], embodiment: str = "upper_body", add_mirrors: bool = False,
+                 segment_phase: bool = False):
         if embodiment not in EMBODIMENTS:
             raise ValueError(f"unknown embodiment {embodiment!r}; expected one of {EMBODIMENTS}")
         clips = list(clips)
@@ -91,6 +93,15 @@ class MotionLibrary:
         self.clip_duration = (lengths - 1) / self.clip_fps
         self.targets = np.array([c.target for c in clips])
         self.hands = [c.hand for c in clips]
+        self.segment_phase = segment_phase
+        # (clips, 6) knot times, seconds: start, raise, hold start, hold end, back at rest, end
+        bounds = np.array([c.phase_bounds for c in clips], dtype=np.float64) / self.clip_fps[:, None]
+        self.phase_knots = np.column_stack([np.zeros(len(clips)), bounds, self.clip_duration])
+        self.phase_knots = np.maximum.accumulate(np.minimum(self.phase_knots, self.clip_duration[:, None]), axis=1)
+        canon = np.median(self.phase_knots / np.maximum(self.clip_duration, 1e-9)[:, None], axis=0)
+        canon[0], canon[-1] = 0.0, 1.0
+        self.phase_canon = np.maximum.accumulate(canon)
+        """(6,) the phase each knot gets under ``segment_phase``: the clips' median t_k / T_clip."""
 
         root_pos, root_quat, lin, ang, jpos, jvel, keys = [], [], [], [], [], [], []
         for c in clips:
@@ -132,8 +143,26 @@ class MotionLibrary:
         return rng.uniform(0.0, 1.0, size=len(clip_ids)) * span
 
     def phase(self, clip_ids: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """(n,) normalised time t / T_clip in [0, 1]."""
-        return np.clip(times / self.clip_duration[clip_ids], 0.0, 1.0)
+        """(n,) phase in [0, 1] of clips at times (seconds): the normalised time t / T_clip, or with
+        ``segment_phase`` the segment-aligned phase, piecewise linear in t through the clip's knots
+        (raise, hold start, hold end, back at rest) which it maps to :attr:`phase_canon`.
+
+        Why segments (ours): the clips' hold ends at t / T_clip 0.53–0.65 (5th–95th percentile, the
+        shipped dataset), so at one normalised time some clips hold and some retract, and a policy
+        that sees t / T_clip alone cannot know when its clip's hold ends. Under the aligned phase a
+        value names one stage of the gesture in every clip, as the foot-contact phase of PFNN does.
+        """
+        clip_ids = np.asarray(clip_ids)
+        times = np.asarray(times, dtype=np.float64)
+        if not self.segment_phase:
+            return np.clip(times / self.clip_duration[clip_ids], 0.0, 1.0)
+        knots = self.phase_knots[clip_ids]
+        seg = np.minimum((times[:, None] >= knots[:, 1:]).sum(axis=1), knots.shape[1] - 2)
+        rows = np.arange(len(times))
+        t0, t1 = knots[rows, seg], knots[rows, seg + 1]
+        frac = np.clip((times - t0) / np.maximum(t1 - t0, 1e-9), 0.0, 1.0)
+        c = self.phase_canon
+        return c[seg] + (c[seg + 1] - c[seg]) * frac
 
     def _frames(self, clip_ids: np.ndarray, times: np.ndarray):
         clip_ids = np.asarray(clip_ids)

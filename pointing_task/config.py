@@ -92,6 +92,11 @@ class PointingEnvCfg:
     K8-1 reached 0.501 on its grid points in 8 min against 0.530 without (docs/learner.md). 0: off."""
     phase_input: bool = True
     """Give the policy the phase p = t / T_clip ("AMP base"); False is "AMP base no runtime"."""
+    segment_phase: bool = False
+    """The phase (the policy's input and the discriminator's) is aligned to the clip's segments:
+    piecewise linear in time through its raise, hold start, hold end and return to rest, which map
+    to the clips' median t / T_clip (``MotionLibrary.phase``). Ours: with t / T_clip the clips' hold
+    ends anywhere in 0.53–0.65, and the policies began their retraction inside the hold."""
     hand_input: bool = True
     """Give the policy the reference clip's pointing hand (+1 right, −1 left): near the midline either
     hand is plausible, and r_G is paid for the clip's hand only."""

@@ -174,7 +174,7 @@ class PointingVecEnv(VecEnv):
         clips = [train[i] for i in indices]
         if cfg.trim_lead_in:
             clips = [c.trimmed(cfg.lead_in_keep_s) for c in clips]
-        self.library = MotionLibrary(clips, cfg.embodiment)
+        self.library = MotionLibrary(clips, cfg.embodiment, segment_phase=cfg.segment_phase)
         self.lead_in_trimmed_s = np.array([c.params.get("trimmed_lead_in_frames", 0) / c.fps for c in clips])
         """(clips,) seconds of each task clip's lead-in that ``trim_lead_in`` dropped (0 without it)."""
         self.switch_azimuth_deg = fit_switch_azimuth(np.array([c.target for c in train]), [c.hand for c in train])
@@ -440,8 +440,7 @@ class PointingVecEnv(VecEnv):
                              self._pelvis_rest, out)
 
     def _phase(self, sel=slice(None)) -> np.ndarray:
-        clip = self._clip[sel]
-        return np.clip(self._time[sel] / self.library.clip_duration[clip], 0.0, 1.0)
+        return self.library.phase(self._clip[sel], self._time[sel])
 
     def get_observations(self) -> TensorDict:
         """The current observation groups ``policy``, ``critic``, ``amp`` (float32 tensors)."""
@@ -449,7 +448,7 @@ class PointingVecEnv(VecEnv):
         cfg = self.cfg
         kernels.assemble_observations(self._sensors, POLICY_SENSOR_OFFSET, self._num_sensor_obs, self._clip,
                                       self._hand_sign, cfg.hand_input, cfg.phase_input, self._time,
-                                      self.library.clip_duration, self._gate, *self._hold,
+                                      self._phase(), self._gate, *self._hold,
                                       self._steps, self._limit, cfg.aim_input, self._site_xpos, self._xmat,
                                       self._root_body, self._targets, self._clip_right, self._elbow, self._wrist,
                                       critic, self._phase_buf)

@@ -198,11 +198,11 @@ def amp_from_sim(rows, qpos, qvel, xmat, site_xpos, hinge_q, hinge_v, key_sites,
 
 @numba.njit(cache=True)
 def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_input, phase_input, time,
-                          duration, gate, raise_start, hold_start, hold_end, steps, limit, aim_input, site_xpos, xmat,
+                          phase_in, gate, raise_start, hold_start, hold_end, steps, limit, aim_input, site_xpos, xmat,
                           root_body, targets, clip_right, elbow_sites, wrist_sites, out, phase_out) -> None:
     """The critic buffer (N, num_policy + 3) = [policy | phase, goal weight, episode_progress]; the
     phase also into ``phase_out`` (N,). ``aim``: the clip hand's unit elbow→wrist and wrist→target
-    directions in the root frame."""
+    directions in the root frame. ``phase_in`` (N,): each env's phase (``MotionLibrary.phase``)."""
     for i in range(out.shape[0]):
         for j in range(num_sensor):
             out[i, j] = sensordata[i, offset + j]
@@ -217,7 +217,7 @@ def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_
                     out[i, col + r] = (xmat[i, root_body, r] * a[0] + xmat[i, root_body, 3 + r] * a[1]
                                        + xmat[i, root_body, 6 + r] * a[2]) / norm
                 col += 3
-        phase = min(max(time[i] / duration[clip[i]], 0.0), 1.0)
+        phase = phase_in[i]
         phase_out[i] = phase
         if hand_input:
             out[i, col] = hand_sign[clip[i]]

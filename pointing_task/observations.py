@@ -23,7 +23,7 @@ target           3       pointing target relative to the pelvis, root frame, m
 aim              6       (``aim_input``) the clip hand's unit elbow→wrist and wrist→target directions,
                          root frame: r_pt is a function of their angle
 hand             1       (``hand_input``) +1 right hand, −1 left
-phase            1       (``phase_input``) p = t / T_clip in [0, 1]
+phase            1       (``phase_input``) p = t / T_clip in [0, 1], or segment-aligned (``segment_phase``)
 ===============  ======  ===================================================================
 
 The ``critic`` group is the policy group followed by [phase, goal_active, episode_progress]

@@ -171,6 +171,29 @@ def test_phase_input_switch_and_layout():
     assert without.get_observations()["critic"].shape[1] == without.num_policy_obs + 3
 
 
+def test_segment_phase_reaches_the_policy_and_the_discriminator():
+    """With ``segment_phase`` the policy's phase, the critic's, the discriminator's (``amp_phase``)
+    and the expert pairs' all come from ``MotionLibrary.phase``: each clip's hold ends at one phase."""
+    env = make_vec_env("Pointing-All-v0", 2, segment_phase=True, nthread=1)
+    lib = env.library
+    clips = np.array([0, 1])
+    hold_end = lib.phase_knots[clips, 3]
+    env.reset_to(lib.targets[clips], clip_ids=clips, start_time=0.0)
+    steps = int(np.ceil(hold_end.max() / env.step_dt))
+    for _ in range(steps):
+        prev = env.get_observations()["policy"][:, -1].numpy().copy()
+        _, _, _, extras = env.step(torch.zeros(2, env.num_actions))
+        np.testing.assert_allclose(extras["amp_phase"].numpy(), prev, atol=1e-6)
+    phase = env.get_observations()["policy"][:, -1].numpy()
+    np.testing.assert_allclose(phase, lib.phase(clips, env._time[:2]), atol=1e-6)
+    assert np.all(phase >= lib.phase_canon[3] - 1e-6)  # both clips are past their hold's end
+    _, expert_phase = env.sample_expert_amp(256)
+    plain = make_vec_env("Pointing-All-v0", 2, nthread=1).library
+    assert not np.allclose(lib.phase(clips, hold_end), plain.phase(clips, hold_end))
+    assert np.allclose(lib.phase(clips, hold_end), lib.phase_canon[3])
+    assert torch.all((expert_phase >= 0) & (expert_phase <= 1))
+
+
 def test_sensor_observations_match_hand_computation():
     env = make_vec_env("Pointing-All-v0", 3, embodiment="full_body", seed=4, nthread=1)
     _rollout(env, 5, seed=0)

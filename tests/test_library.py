@@ -98,3 +98,25 @@ def test_expert_pairs_are_one_step_of_real_motion_drawn_from_every_clip(library)
     owner = np.array([np.argmin([np.min(np.linalg.norm(f - q, axis=1)) for f in frames]) for q in q0[:200]])
     assert len(np.unique(owner)) >= 0.5 * min(library.num_clips, 200)
     assert phase.min() < 0.1 and phase.max() > 0.9  # the whole clip, not one moment
+
+
+def test_segment_phase_maps_each_clips_knots_to_the_median_phase(shipped):
+    import dataclasses
+
+    a, b = shipped.split("train")[:2]
+    a = dataclasses.replace(a, phase_bounds=np.array([60, 120, 150, 180]))  # 1, 2, 2.5, 3 s at 60 fps
+    b = dataclasses.replace(b, phase_bounds=np.array([30, 60, 120, 150]))  # 0.5, 1, 2, 2.5 s
+    lib = MotionLibrary([a, b], "upper_body", segment_phase=True)
+    ta, tb = lib.clip_duration
+    expect = [0.0] + [(x / ta + y / tb) / 2 for x, y in zip((1, 2, 2.5, 3), (0.5, 1, 2, 2.5))] + [1.0]
+    np.testing.assert_allclose(lib.phase_canon, expect, atol=1e-12)
+    # every knot lands on its canonical phase, and a time halfway between knots halfway between them
+    np.testing.assert_allclose(lib.phase(np.zeros(6, int), lib.phase_knots[0]), expect, atol=1e-12)
+    np.testing.assert_allclose(lib.phase(np.ones(2, int), np.array([1.5, 0.25])),
+                               [(expect[2] + expect[3]) / 2, expect[1] / 2], atol=1e-12)
+    # the same stage of the gesture has one phase in both clips (the plain phase does not)
+    ends = np.array([2.5, 2.0])
+    assert lib.phase(np.arange(2), ends)[0] == lib.phase(np.arange(2), ends)[1]
+    plain = MotionLibrary([a, b], "upper_body")
+    np.testing.assert_allclose(plain.phase(np.arange(2), ends), ends / lib.clip_duration)
+    assert lib.phase(np.array([0, 0]), np.array([-1.0, 1e9])).tolist() == [0.0, 1.0]
