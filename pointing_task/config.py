@@ -251,6 +251,15 @@ class PointingEnvCfg:
     (session 24): the shipped policies drift back 0.1–0.2 m/s through the hold (the clips 0.02)
     with the forearm still on the target: r_pt keeps paying, and the retraction's share of the way
     back is then ahead of its cap. 0: off."""
+    hold_sag_weight: float = 0.0
+    """> 0: while the clip holds, subtract this × (1 − exp(−(s / 0.05 m)²)) from r_G, s = max(0, D − d
+    − s_clips), where d is the pointing wrist's distance from the clip's rest wrist, D the largest d
+    of this episode's hold so far, and s_clips the farthest any of the task's clips falls back so
+    (``PointingEnv.hold_sag_limit_m``). A position, not a speed: the exploration noise (σ = 0.1 on
+    every PD target, each step) moves the wrist faster than the drift it should stop, which made
+    ``hold_still_weight``'s signal noise, while a sag accumulates and the noise averages out. Ours
+    (session 25): the shipped policies' wrists sink 12 cm through the clip's hold with the forearm
+    re-aimed at the target, so r_pt barely pays for holding the reach. 0: off."""
     free_arm_weight: float = 0.0
     """> 0: subtract this × max(0, d − d_clips)² (d in m) from r_G, where d is how far the free
     (non-pointing) wrist is from where the clip's free wrist starts, and d_clips the farthest any of the
@@ -330,6 +339,8 @@ class PointingEnvCfg:
             bad("overaccel_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.hold_still_weight < math.inf):
             bad("hold_still_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.hold_sag_weight < math.inf):
+            bad("hold_sag_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.free_arm_weight < math.inf):
             bad("free_arm_weight", "must be a finite number ≥ 0")
         if self.nthread < 0:

@@ -49,6 +49,18 @@ HOLD_SIGMA_MPS = 0.1
 costs 98 %; bounded, so that a raise that runs into the clip's hold costs at most the weight per step."""
 
 
+HOLD_SAG_SIGMA_M = 0.05
+"""m: ``hold_sag_weight``'s scale: a sag of this beyond the clips' costs 63 % of the weight."""
+
+
+def _hold_sag(clip) -> float:
+    """The farthest the clip's pointing wrist falls back, within its hold, from the farthest it has
+    been from its rest (its first frame) so far in the hold, m (``hold_sag_weight``)."""
+    wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+    d = np.linalg.norm(wrist - wrist[0], axis=1)[int(clip.phase_bounds[1]):int(clip.phase_bounds[2]) + 1]
+    return float(np.max(np.maximum.accumulate(d) - d)) if len(d) else 0.0
+
+
 def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
     """(T, 3) the clip's pointing wrist resampled at the control rate (linear interpolation)."""
     wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
@@ -206,6 +218,9 @@ class PointingVecEnv(VecEnv):
         self.hold_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, hold=True) for c in self.library.clips)
         """The fastest any of the task's clips moves its pointing wrist over one control step within
         its hold, m/s (``hold_still_weight``)."""
+        self.hold_sag_limit_m = max(_hold_sag(c) for c in self.library.clips)
+        """The farthest any of the task's clips lets its pointing wrist fall back within its hold from
+        its farthest reach from rest there, m (``hold_sag_weight``)."""
         self.free_arm_limit_m = max(_free_arm_excursion(c) for c in self.library.clips)
         """The farthest any of the task's clips takes its free wrist from where it starts, m
         (``free_arm_weight``)."""
@@ -287,6 +302,8 @@ class PointingVecEnv(VecEnv):
         self._wrist_velocity = np.zeros((n, 3))  # the pointing wrist's over the last control step (overaccel)
         self._overspeed = np.zeros(n)
         self._hold_excess = np.zeros(n)
+        self._hold_reach = np.zeros(n)  # farthest the pointing wrist has been from rest in this hold (hold_sag_weight)
+        self._hold_sag = np.zeros(n)
         self._overaccel = np.zeros(n)
         self._free_excess = np.zeros(n)
         self._amp = np.zeros((n, self._amp_width), dtype=np.float32)  # the kernel's φ(s), no target
@@ -421,6 +438,7 @@ class PointingVecEnv(VecEnv):
         # starts in it must still point for the rest of it
         self._hold_best[ids] = np.where(times > self._hold[2][clip_ids], R_PT_MAX, 0.0)
         self._hold_raise[ids] = np.where(times > self._hold[2][clip_ids], self._retract_from[clip_ids], 0.0)
+        self._hold_reach[ids] = 0.0
         hand = self._clip_right[clip_ids].astype(np.int64)
         rows = self._site_xpos[ids]
         self._start_r_pt[ids] = pointing_reward(rows[np.arange(k), self._elbow[hand]],
@@ -531,6 +549,14 @@ class PointingVecEnv(VecEnv):
                 self._hold_excess = np.where(holding, np.maximum(
                     np.linalg.norm(velocity, axis=1) - self.hold_speed_limit_mps, 0.0), 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.hold_still_weight * -np.expm1(-(self._hold_excess / HOLD_SIGMA_MPS) ** 2))
+        if cfg.hold_sag_weight > 0:  # the pointing wrist falling back from its reach while the clip holds
+            clip = self._clip
+            holding = (self._time >= self._hold[1][clip]) & (self._time <= self._hold[2][clip]) & ~blown
+            site = self._wrist[self._clip_right[clip].astype(np.int64)]
+            d = np.linalg.norm(self._site_xpos[self._all_rows, site] - self._rest_wrist[clip], axis=1)
+            self._hold_reach = np.where(holding, np.maximum(self._hold_reach, d), self._hold_reach)
+            self._hold_sag = np.where(holding, np.maximum(self._hold_reach - d - self.hold_sag_limit_m, 0.0), 0.0)
+            o["goal"] -= cfg.hold_sag_weight * -np.expm1(-(self._hold_sag / HOLD_SAG_SIGMA_M) ** 2)
         if cfg.free_arm_weight > 0:  # the free wrist farther from its start than any clip's goes
             free_site = self._wrist[1 - self._clip_right[self._clip].astype(np.int64)]
             d = np.linalg.norm(self._site_xpos[self._all_rows, free_site] - self._free_rest[self._clip], axis=1)
@@ -574,6 +600,8 @@ class PointingVecEnv(VecEnv):
             log["/env/overspeed_mps"] = float(self._overspeed.mean())
         if self.cfg.hold_still_weight > 0:
             log["/env/hold_excess_mps"] = float(self._hold_excess.mean())
+        if self.cfg.hold_sag_weight > 0:
+            log["/env/hold_sag_m"] = float(self._hold_sag.mean())
         if self.cfg.overaccel_weight > 0:
             log["/env/overaccel_mps2"] = float(self._overaccel.mean())
         if self.cfg.free_arm_weight > 0:

@@ -359,3 +359,41 @@ def test_hold_still_penalty_by_hand():
         paid += int((expected[live] > 0).sum())
         spared += int((live & ~holding & (v > still.hold_speed_limit_mps)).sum())
     assert paid > 0 and spared > 0  # a moving wrist pays in the hold only
+
+
+def test_hold_sag_penalty_by_hand():
+    cfg = {**REST, "random_start_fraction": 1.0}
+    base = make_vec_env("Pointing-All-v0", 8, seed=3, **cfg)
+    sag = make_vec_env("Pointing-All-v0", 8, seed=3, hold_sag_weight=2.0, **cfg)
+    falls = []
+    for c in sag.library.clips:  # the limit: the clips' farthest fall back from their reach in the hold
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        d = np.linalg.norm(w - w[0], axis=1)
+        best = 0.0
+        for f in range(c.phase_bounds[1], c.phase_bounds[2] + 1):
+            best = max(best, d[f])
+            falls.append(best - d[f])
+    assert sag.hold_sag_limit_m == pytest.approx(max(falls), rel=1e-9)
+    assert 0.0 < sag.hold_sag_limit_m < 0.05  # the clips hold their reach
+    gen = torch.Generator().manual_seed(0)
+    reach = np.zeros(8)
+    paid = spared = 0
+    rows = np.arange(8)
+    for _ in range(40):
+        clip = sag._clip.copy()
+        a = torch.clamp(0.4 * torch.randn(8, base.num_actions, generator=gen), -1, 1)
+        _, r, _, _ = base.step(a)
+        _, r_sag, _, _ = sag.step(a)
+        live = sag._steps > 0
+        t = np.where(live, sag._time, -1.0)  # the clip time after the step
+        holding = (t >= sag._hold[1][clip]) & (t <= sag._hold[2][clip])
+        hand = sag._clip_right[clip].astype(np.int64)
+        d = np.linalg.norm(sag._site_xpos[rows, sag._wrist[hand]] - sag._rest_wrist[clip], axis=1)
+        reach = np.where(holding, np.maximum(reach, d), reach)
+        fall = np.where(holding, np.maximum(reach - d - sag.hold_sag_limit_m, 0.0), 0.0)
+        expected = 2.0 * (1.0 - np.exp(-(fall / 0.05) ** 2))  # at most the weight, 2
+        np.testing.assert_allclose((r - r_sag).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        paid += int((expected[live] > 1e-3).sum())
+        spared += int((live & ~holding).sum())
+        reach[~live] = 0.0  # a reset starts a new hold
+    assert paid > 0 and spared > 0  # a falling wrist pays in the hold only
