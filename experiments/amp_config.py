@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 import functools
 import inspect
+import math
 
 from experiments.errors import ExperimentError
 from experiments.schema import NAME_PATTERN, dataclass_fields, strict_model, validate  # noqa: F401  (NAME_PATTERN re-exported)
@@ -29,6 +30,7 @@ DEFAULTS = {
     "critic": {"class_name": "MLPModel", "hidden_dims": [256, 128], "activation": "elu", "obs_normalization": True},
     "update_threads": 2,
     "lr_final_fraction": 1.0,
+    "action_std_final": None,
     "validate_every": 0,
     "validation_targets": 64,
 }
@@ -84,6 +86,7 @@ def experiment_model():
         "algorithm": (algorithm, ...), "actor": (model, ...), "critic": (model, ...),
         "update_threads": (pydantic.PositiveInt, ...),
         "lr_final_fraction": (pydantic.confloat(gt=0.0, le=1.0), ...),
+        "action_std_final": (pydantic.confloat(gt=0.0, le=1.0) | None, ...),
         "validate_every": (pydantic.NonNegativeInt, ...),
         "validation_targets": (pydantic.PositiveInt, ...)})
 
@@ -107,6 +110,9 @@ def load_amp_experiment(raw: dict, where: str) -> dict:
     if exp["lr_final_fraction"] < 1.0 and exp["algorithm"].get("schedule", "adaptive") != "fixed":
         raise ExperimentError(f"{where}: lr_final_fraction < 1 needs algorithm.schedule: fixed (the adaptive "
                               "schedule sets the learning rate itself)")
+    if exp["action_std_final"] is not None and exp["actor"]["distribution_cfg"].get("learn_std", True):
+        raise ExperimentError(f"{where}: action_std_final needs actor.distribution_cfg.learn_std: false (a "
+                              "learned σ is PPO's to set)")
     from pointing_task.registry import TaskError, make_env_cfg
     from rsl_amp import AMPConfig
 
@@ -133,6 +139,26 @@ def learning_rate_at(exp: dict, iteration: int) -> float:
     lr = float(exp["algorithm"]["learning_rate"])
     last = max(int(exp["iterations"]) - 1, 1)
     return lr * (1.0 - (1.0 - float(exp["lr_final_fraction"])) * min(max(iteration, 0), last) / last)
+
+
+def action_std_at(exp: dict, iteration: int) -> float:
+    """The policy's fixed action noise σ for the rollout of ``iteration`` (0-based):
+    ``actor.distribution_cfg.init_std`` decayed linearly to ``action_std_final`` at the experiment's
+    last iteration (None: fixed)."""
+    start = float(exp["actor"]["distribution_cfg"].get("init_std", 1.0))
+    if exp["action_std_final"] is None:
+        return start
+    last = max(int(exp["iterations"]) - 1, 1)
+    return start + (float(exp["action_std_final"]) - start) * min(max(iteration, 0), last) / last
+
+
+def set_action_std(runner, std: float) -> None:
+    """Set the fixed σ of an rsl-rl runner's Gaussian actor (``learn_std: false``)."""
+    dist = runner.alg.actor.distribution
+    if getattr(dist, "std_type", "scalar") == "log":
+        dist.log_std_param.data.fill_(math.log(std))
+    else:
+        dist.std_param.data.fill_(std)
 
 
 def task_ids(exp: dict) -> list[str]:

@@ -355,3 +355,34 @@ def test_validation_score_shrinks_a_gesture_that_waves_the_free_arm():
     # by hand: twice the limit counts half (the pointing arm is the same)
     assert gesture_quality(motion)["free_arm_excursion_m"] < FREE_ARM_LIMIT_M  # the clip's own free arm is still
     assert gesture_scores([waving], target, peak_limit=100.0)["score"] == pytest.approx(still / 2, rel=0.05)
+
+
+def test_action_noise_decays_linearly_to_its_final_sigma(tmp_path):
+    import copy
+
+    from rsl_rl.runners import OnPolicyRunner
+
+    from experiments.amp_config import action_std_at, set_action_std
+    from experiments.config import train_cfg
+    from pointing_task import make_vec_env
+
+    exp = load_experiment(Path("experiments/amp_pfnn_8.yaml"), ["action_std_final=0.03", "num_envs=64"])
+    # 0.1 + (0.03 − 0.1) · i / 1999: 0.1 first, 0.03 at the last iteration and after, 0.065 halfway
+    assert action_std_at(exp, 0) == pytest.approx(0.1)
+    assert action_std_at(exp, 1999) == pytest.approx(0.03)
+    assert action_std_at(exp, 999.5) == pytest.approx(0.065)
+    assert action_std_at(exp, 9000) == pytest.approx(0.03)
+    assert action_std_at({**exp, "action_std_final": None}, 1999) == pytest.approx(0.1)
+    env = make_vec_env("Pointing-K8-Cluster3-v0", 64, seed=0, nthread=1, **exp["env"])
+    runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
+    set_action_std(runner, 0.03)
+    obs = env.get_observations()
+    torch.manual_seed(0)
+    with torch.no_grad():
+        noisy = runner.alg.actor(obs, stochastic_output=True)
+        mean = runner.alg.actor(obs)
+    assert float((noisy - mean).std()) == pytest.approx(0.03, rel=0.05)  # the rollouts' noise is the new σ
+    path = tmp_path / "noise.yaml"  # a learned σ is PPO's: refused
+    path.write_text("name: noise\naction_std_final: 0.05\n")
+    with pytest.raises(ExperimentError, match="learn_std: false"):
+        load_experiment(path)
