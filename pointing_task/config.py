@@ -149,6 +149,13 @@ class PointingEnvCfg:
     it pointed. Ours (session 14): with ``rest_after_point``'s gain, a target that the arm at rest already
     points at fairly well (low, to the side) pays half the rest reward or less, and the one-policy
     variants left 14 % of the grid's wrists 10–13 cm short of rest (docs/learner.md)."""
+    pace_by_clip: bool = False
+    """The goal gate's raise ramp and the rest reward's ramp follow the reference clip's own progress
+    (its wrist's share of the way up over the raise, of the way back over the retraction) instead of
+    a straight line in time. Ours (session 25): the clips' strokes are bell-shaped (the raise slow to
+    start, then 1.5 m/s), and a straight ramp pays an arm that sets off at once and moves at the
+    ramp's constant speed: the AMP raises began early and peaked at 1.0–1.2 m/s, the retractions at
+    0.6–0.9 against the clips' 1.16."""
     rest_progress: bool = False
     """With ``rest_sigma_m`` > 0: after the hold, pay the share of the way back instead of the
     Gaussian, capped by the ramp: R_PT_MAX·gain·min(1 − d/d₀, w), d₀ the clip wrist's distance from

@@ -61,6 +61,28 @@ def _hold_sag(clip) -> float:
     return float(np.max(np.maximum.accumulate(d) - d)) if len(d) else 0.0
 
 
+def _pace_table(clips) -> np.ndarray:
+    """(clips, frames) ``pace_by_clip``'s warped clip time at each frame (−1 past a clip's end): over the
+    raise, raise start + p·(hold start − raise start), p the clip's share of its way up (its wrist's
+    farthest distance from rest so far, from the raise's start to the hold's); over the retraction,
+    hold end + q·(rest − hold end), q its share of the way back (its wrist's closest to rest so far,
+    from the hold's end to the rest); the frame's own time elsewhere."""
+    table = np.full((len(clips), max(c.num_frames for c in clips)), -1.0)
+    for k, c in enumerate(clips):
+        wrist = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        d = np.linalg.norm(wrist - wrist[0], axis=1)
+        t = np.arange(c.num_frames) / c.fps
+        tau = t.copy()
+        rs, hs, he, re = (int(b) for b in c.phase_bounds)
+        for a, b, share in ((rs, hs, np.maximum.accumulate(d[rs:hs + 1])),
+                            (he, re, -np.minimum.accumulate(d[he:re + 1]))):
+            span = share[-1] - share[0]
+            if b > a and span > 1e-6:
+                tau[a:b + 1] = t[a] + (share - share[0]) / span * (t[b] - t[a])
+        table[k, :c.num_frames] = tau
+    return table
+
+
 def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
     """(T, 3) the clip's pointing wrist resampled at the control rate (linear interpolation)."""
     wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
@@ -218,6 +240,7 @@ class PointingVecEnv(VecEnv):
         self.hold_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, hold=True) for c in self.library.clips)
         """The fastest any of the task's clips moves its pointing wrist over one control step within
         its hold, m/s (``hold_still_weight``)."""
+        self._pace = _pace_table(self.library.clips) if cfg.pace_by_clip else np.zeros((len(self.library.clips), 0))
         self.hold_sag_limit_m = max(_hold_sag(c) for c in self.library.clips)
         """The farthest any of the task's clips lets its pointing wrist fall back within its hold from
         its farthest reach from rest there, m (``hold_sag_weight``)."""
@@ -469,7 +492,7 @@ class PointingVecEnv(VecEnv):
                                       self._phase(), self._gate, *self._hold,
                                       self._steps, self._limit, cfg.aim_input, self._site_xpos, self._xmat,
                                       self._root_body, self._targets, self._clip_right, self._elbow, self._wrist,
-                                      critic, self._phase_buf)
+                                      self._pace, self.library.clip_fps, critic, self._phase_buf)
         if cfg.mirror_left:
             rows = np.flatnonzero(~self._clip_right[self._clip])
             perm, sign = self._obs_mirror
@@ -529,7 +552,7 @@ class PointingVecEnv(VecEnv):
             cfg.rest_before_raise, cfg.rest_progress, self._retract_from, cfg.lead_in_sigma_m, self._hold_best,
             self._start_r_pt, cfg.rest_after_raise, self._hold_raise, cfg.rest_settle_sigma_m,
             math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
-            o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
+            self._pace, self.library.clip_fps, o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
         blown = o["blown"]
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference
             o["goal"] -= np.where(blown, 0.0, cfg.action_rate_weight * self._action_rate)

@@ -71,6 +71,24 @@ def rest_weight(t, hold_end, end) -> float:
 
 
 @numba.njit(cache=True)
+def paced_time(pace, pace_fps, c, t) -> float:
+    """Clip time ``t`` warped for the gate's and the rest reward's ramps (``pace_by_clip``): over the
+    raise and over the retraction, the time at which a straight ramp would reach the clip's own
+    share of the way (``pace``: (clips, frames) warped time at each clip frame, −1 past the clip's
+    last frame; no columns: off, ``t`` itself). The phase knots map to themselves."""
+    if pace.shape[1] == 0:
+        return t
+    f = t * pace_fps[c]
+    if f <= 0.0:
+        return t
+    i0 = int(f)
+    if i0 + 1 >= pace.shape[1] or pace[c, i0 + 1] < 0.0:
+        return t
+    a = f - i0
+    return pace[c, i0] + a * (pace[c, i0 + 1] - pace[c, i0])
+
+
+@numba.njit(cache=True)
 def squared_distance(p, q) -> float:
     """‖p − q‖² of two 3-vectors."""
     d2 = 0.0
@@ -84,7 +102,7 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
                   rest_after_point, rest_before_raise, rest_progress, retract_from, lead_in_sigma, hold_best, start_r_pt,
                   rest_after_raise, hold_raise, settle_sigma, aim_sigma, max_speed, free_root,
-                  fall_height, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
+                  fall_height, pace, pace_fps, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
     Returns:
@@ -111,7 +129,8 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                            targets[i, 2] - site_xpos[i, w, 2], site_xpos[i, w, 0] - site_xpos[i, e, 0],
                            site_xpos[i, w, 1] - site_xpos[i, e, 1], site_xpos[i, w, 2] - site_xpos[i, e, 2])
         angle_deg[i] = math.degrees(ang)
-        weight = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
+        tp = paced_time(pace, pace_fps, c, time[i])  # the ramps' clock (time[i] itself unless paced)
+        weight = goal_weight(gate, tp, raise_start[c], hold_start[c], hold_end[c])
         active[i] = weight > 0.0
         r_pt = r_pt_of_angle(ang)
         if gate == 5:  # capped: an arm ahead of the ramp earns no more than one keeping up with it
@@ -127,7 +146,7 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
             if rest_after_raise:  # how far from rest the hold took the wrist
                 hold_raise[i] = max(hold_raise[i], math.sqrt(squared_distance(site_xpos[i, w], rest_wrist[c])))
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
-            ramp = rest_weight(time[i], hold_end[c], rest_end[c])
+            ramp = rest_weight(tp, hold_end[c], rest_end[c])
             gain = 1.0
             if rest_after_point:  # only as much as the hold pointed better than the start pose did:
                 # never raising (hold_best = the rest pose's r_pt, ~0.17) earns none of it
@@ -199,7 +218,8 @@ def amp_from_sim(rows, qpos, qvel, xmat, site_xpos, hinge_q, hinge_v, key_sites,
 @numba.njit(cache=True)
 def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_input, phase_input, time,
                           phase_in, gate, raise_start, hold_start, hold_end, steps, limit, aim_input, site_xpos, xmat,
-                          root_body, targets, clip_right, elbow_sites, wrist_sites, out, phase_out) -> None:
+                          root_body, targets, clip_right, elbow_sites, wrist_sites, pace, pace_fps, out,
+                          phase_out) -> None:
     """The critic buffer (N, num_policy + 3) = [policy | phase, goal weight, episode_progress]; the
     phase also into ``phase_out`` (N,). ``aim``: the clip hand's unit elbow→wrist and wrist→target
     directions in the root frame. ``phase_in`` (N,): each env's phase (``MotionLibrary.phase``)."""
@@ -227,5 +247,6 @@ def assemble_observations(sensordata, offset, num_sensor, clip, hand_sign, hand_
             col += 1
         out[i, col] = phase
         c = clip[i]
-        out[i, col + 1] = goal_weight(gate, time[i], raise_start[c], hold_start[c], hold_end[c])
+        out[i, col + 1] = goal_weight(gate, paced_time(pace, pace_fps, c, time[i]), raise_start[c], hold_start[c],
+                                      hold_end[c])
         out[i, col + 2] = steps[i] / limit[i]

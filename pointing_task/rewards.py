@@ -50,7 +50,8 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
                 retract_from_m: float = 1.0, lead_in_sigma_m: float = 0.0,
                 rest_after_raise: bool = False, hold_raise_m: float = 0.0, rest_settle_sigma_m: float = 0.0,
                 aim_sigma_deg: float = 0.0,
-                action_rate: float = 0.0, action_rate_weight: float = 0.0) -> tuple[float, float]:
+                action_rate: float = 0.0, action_rate_weight: float = 0.0,
+                ramp_t: float | None = None) -> tuple[float, float]:
     """r_G of one step, and the hold's best r_pt after it (``pointing_task.config.PointingEnvCfg``).
 
     Args:
@@ -67,9 +68,12 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         start_r_pt: r_pt of the episode's start pose.
         wrist_to_rest_m: the clip hand's wrist distance to where the clip's wrist rests (its first frame).
         action_rate: ‖a_t − a_t−1‖² + ‖a_t − 2a_t−1 + a_t−2‖² of the clipped actions.
+        ramp_t: the clock of the raise's and the rest reward's ramps, if not ``t``: with ``pace_by_clip``
+            the paced time (``pointing_task.kernels.paced_time``), which keeps every phase time.
     """
     r_pt = reward_from_angle(angle_rad)
-    weight = goal_weight(gate, t, clip)
+    tr = t if ramp_t is None else ramp_t
+    weight = goal_weight(gate, tr, clip)
     # cap_latch: over the raise the weight caps r_pt (weight · R_PT_MAX), so being ahead earns nothing
     goal = min(r_pt, weight * R_PT_MAX) if gate == "cap_latch" else weight * r_pt
     if aim_sigma_deg > 0 and weight > 0:  # a sharp bonus for aiming within a few degrees
@@ -82,7 +86,7 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         if t <= clip.hold_end:
             ramp = 0.0
         else:  # from 0 at the hold's end to 1 when the clip's hand is back at rest
-            ramp = 1.0 if t >= clip.rest else (t - clip.hold_end) / (clip.rest - clip.hold_end)
+            ramp = 1.0 if tr >= clip.rest else (tr - clip.hold_end) / (clip.rest - clip.hold_end)
         gain = 1.0
         if rest_after_point:  # as much as the hold pointed better than the start pose did
             gain = min(max((hold_best - start_r_pt) / max(R_PT_MAX - start_r_pt, 1e-6), 0.0), 1.0)

@@ -500,12 +500,14 @@ REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards
          random_start_fraction=0.7),
     dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, rest_settle_sigma_m=0.1,
          trim_lead_in=True, random_start_fraction=0.9),
+    dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, pace_by_clip=True,
+         trim_lead_in=True, random_start_fraction=0.5),
 ]
 
 
 @pytest.mark.parametrize("options", REFERENCE_CONFIGS,
                          ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "cap_latch_trimmed", "hold_latch",
-                              "rest_progress", "rest_after_raise", "rest_settle"])
+                              "rest_progress", "rest_after_raise", "rest_settle", "paced"])
 def test_kernel_reward_equals_the_plain_python_reference(options):
     from motions.reward import pointing_angle
     from pointing_task.rewards import ClipTiming, goal_reward, hold_raise
@@ -537,7 +539,8 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
                 retract_from_m=float(env._retract_from[c]), lead_in_sigma_m=cfg.lead_in_sigma_m,
                 rest_after_raise=cfg.rest_after_raise, hold_raise_m=raised, rest_settle_sigma_m=cfg.rest_settle_sigma_m,
                 aim_sigma_deg=cfg.aim_sigma_deg,
-                action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight)
+                action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight,
+                ramp_t=paced_by_hand(env, c, float(env._time[i])) if cfg.pace_by_clip else None)
             assert float(r[i]) == pytest.approx(expected, abs=1e-5)
             assert env._hold_best[i] == pytest.approx(best, abs=1e-9)
             if cfg.rest_after_raise:
@@ -550,6 +553,35 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
     assert compared > 500
     if cfg.rest_after_raise or cfg.rest_settle_sigma_m > 0:
         assert paid > 20
+
+
+def paced_by_hand(env, c: int, t: float) -> float:
+    """``pace_by_clip``'s clock: the env's table of clip ``c`` interpolated at ``t`` (its own time past the clip)."""
+    n = env.library.clip_frames[c]
+    f = t * env.library.clip_fps[c]
+    return t if f >= n - 1 else float(np.interp(f, np.arange(n), env._pace[c, :n]))
+
+
+def test_pace_table_is_each_clips_share_of_the_way_by_hand():
+    env = make_vec_env("Pointing-K8-Cluster3-v0", 2, nthread=1, pace_by_clip=True, trim_lead_in=True)
+    for c, clip in enumerate(env.library.clips):
+        w = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+        d = [float(np.linalg.norm(x - w[0])) for x in w]
+        rs, hs, he, re = (int(b) for b in clip.phase_bounds)
+        fps, table = clip.fps, env._pace[c]
+        assert table[clip.num_frames:].tolist() == [-1.0] * (table.shape[0] - clip.num_frames)
+        for f in (0, rs, hs, (hs + he) // 2, he, re, clip.num_frames - 1):  # the knots and the rest: the frame's time
+            assert table[f] == pytest.approx(f / fps, abs=1e-9)
+        for f in range(rs, hs + 1):  # the raise: the share of the farthest distance so far
+            share = (max(d[rs:f + 1]) - d[rs]) / (max(d[rs:hs + 1]) - d[rs])
+            assert table[f] == pytest.approx((rs + share * (hs - rs)) / fps, abs=1e-9)
+        for f in range(he, re + 1):  # the retraction: the share of the closest approach to rest so far
+            share = (d[he] - min(d[he:f + 1])) / (d[he] - min(d[he:re + 1]))
+            assert table[f] == pytest.approx((he + share * (re - he)) / fps, abs=1e-9)
+        mid = (rs + hs) // 2  # the clips' strokes start slowly: at mid-raise the clip is past half its way
+        assert table[mid] > mid / fps
+    off = make_vec_env("Pointing-K8-Cluster3-v0", 2, nthread=1)
+    assert off._pace.shape[1] == 0 and kernels.paced_time(off._pace, off.library.clip_fps, 0, 0.7) == 0.7
 
 
 def test_read_only_accessors_match_the_simulation():
