@@ -14,7 +14,11 @@ compared with those clips:
   windows vary: a trace below the clips' is motion that varies less from window to window);
 * the Fréchet distance over the span GT-NN's gesture at the same target lasts (``same_span``): a
   policy is rolled out for its reference clip's duration plus the env's ``episode_margin_s``, and
-  the margin's still frames weigh the rest windows more than the clips do.
+  the margin's still frames weigh the rest windows more than the clips do;
+* per stage of the gesture (``stages``): each window labelled by its centre frame, from the pointing
+  wrist's distance to where it started (rest before the raise: under 5 cm; the raise; the hold:
+  within ``HOLD_BAND_M`` of the farthest reach; the retraction; rest after it), the share of the
+  windows in that stage and the Fréchet distance of the system's windows there to the clips' there.
 
 Systems are names (``gt_nn``, ``amp_pfnn_8``, ...) or ``LABEL=RUN`` for a run folder (a shipped seed
 folder, a ``pointing train`` output).
@@ -57,6 +61,43 @@ def cut(motion, frames: int):
     return Motion(motion.keypoints[:frames], motion.keypoint_names, motion.fps, motion.hand, None)
 
 
+STAGES = ("rest before", "raise", "hold", "retraction", "rest after")
+
+
+def window_stages(motion) -> np.ndarray:
+    """(num_windows,) the stage (index into :data:`STAGES`) of each :func:`naturalness.window_features`
+    window of a motion, by its centre frame (module docstring)."""
+    from pointing_task.evaluation import naturalness as nat
+
+    wrist = nat._resample(motion.keypoint(f"{motion.hand}_wrist"), motion.fps)
+    d = np.linalg.norm(wrist - wrist[0], axis=1)
+    hold = np.flatnonzero(d >= d.max() - nat.HOLD_BAND_M)
+    away = np.flatnonzero(d >= nat.ONSET_DISTANCE_M)
+    first, last = (away[0], away[-1]) if len(away) else (len(d), len(d))
+    stage = np.full(len(d), 4)
+    stage[:first], stage[first:hold[0]], stage[hold[0]:hold[-1] + 1] = 0, 1, 2
+    stage[hold[-1] + 1:last + 1] = 3
+    w, s = int(round(nat.WINDOW_S * nat.FPS)), int(round(nat.STRIDE_S * nat.FPS))
+    return np.array([stage[a + w // 2] for a in range(0, max(len(d) - w, 0) + 1, s)])
+
+
+def stage_split(motions, gt_motions) -> dict:
+    """Per stage: the share of the system's windows and of the clips' in it, and the Fréchet distance
+    between the two sets of windows there (None with fewer than 10 windows on either side)."""
+    from pointing_task.evaluation import naturalness as nat
+
+    def split(ms):
+        return (np.concatenate([nat.window_features(m) for m in ms]), np.concatenate([window_stages(m) for m in ms]))
+
+    (f, st), (g, gst) = split(motions), split(gt_motions)
+    out = {}
+    for k, name in enumerate(STAGES):
+        a, b = f[st == k], g[gst == k]
+        out[name] = {"share": float(np.mean(st == k)), "clips_share": float(np.mean(gst == k)),
+                     "frechet_distance": nat.frechet_distance(a, b) if min(len(a), len(b)) >= 10 else None}
+    return out
+
+
 def diagnose(motions, gt_motions, delays, spans_s=None) -> dict:
     """The split of one system's Fréchet distance (module docstring); ``spans_s``: per gesture, the
     seconds its same-span variant keeps (None: not computed)."""
@@ -90,7 +131,7 @@ def diagnose(motions, gt_motions, delays, spans_s=None) -> dict:
     return {"frechet_distance": nat.frechet_distance(feats, gt), "mean_term": float(np.sum((mu1 - mu2) ** 2)),
             "groups": groups, "traces_system_clips": traces, "same_span_frechet_distance": same_span,
             "duration_s": float(np.mean([(len(m.keypoints) - 1) / m.fps for m in motions])),
-            "per_keypoint": per_keypoint,
+            "per_keypoint": per_keypoint, "stages": stage_split(motions, gt_motions),
             "delayed": {f"{d:g}": timing([delayed(m, d) for m in motions]) for d in [0.0, *delays]}}
 
 
@@ -127,6 +168,9 @@ def main(argv=None) -> int:
               + ", ".join(f"{k} {v:.3f} (trace {t[0]:.2f} / clips {t[1]:.2f})"
                           for (k, v), t in zip(r["groups"].items(), r["traces_system_clips"].values()))
               + "; largest: " + ", ".join(f"{k} {v:.3f}" for k, v in top))
+        print("    stages (share / clips' share, Fréchet): " + ", ".join(
+            f"{k} {v['share']:.2f} / {v['clips_share']:.2f}, "
+            + ("–" if v["frechet_distance"] is None else f"{v['frechet_distance']:.3f}") for k, v in r["stages"].items()))
         for d, t in r["delayed"].items():
             print(f"    start {d} s later: Fréchet {t['frechet_distance']:.3f}, onset {t['raise_onset_median_s']:.2f} s, "
                   f"speed-profile r {t['speed_profile_r']:+.2f}")

@@ -422,3 +422,32 @@ def test_hold_speed_sees_an_arm_that_drifts_back_through_the_hold():
     # a 60 fps motion is measured at 30 fps
     drift60 = _vertical(181, 60.0, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.45, 0.0])
     assert gesture_quality(_two_wrist_motion(drift60, np.zeros((181, 3)), 60.0))["hold_speed_mps"] == pytest.approx(0.1)
+
+
+def test_naturalness_diagnosis_labels_each_window_by_the_gestures_stage():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent.parent / "benchmarks" / "naturalness_diagnosis.py"
+    spec = importlib.util.spec_from_file_location("naturalness_diagnosis", path)
+    diag = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(diag)
+    fps = 30.0
+    # up 0.6 m at 1.2 m/s (0.04 m a frame) to frame 15, held to frame 60, down to frame 75: 5 cm from the
+    # start from frame 2 to 73, within 5 cm of the reach from frame 14 to 61; the 0.5 s windows (15
+    # frames, every 3rd) centre on frames 7, 10, …, 82: 3 in the raise, 16 in the hold, 4 in the
+    # retraction, 3 at rest after it, none before the raise (it starts at once)
+    from pointing_task.evaluation.naturalness import FEATURE_KEYPOINTS, window_features
+
+    held = _vertical(91, fps, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.6, 0.0])
+    keypoints = np.zeros((91, len(FEATURE_KEYPOINTS), 3))
+    keypoints[:, FEATURE_KEYPOINTS.index("right_wrist")] = held
+    keypoints[:, :, 1] += np.arange(len(FEATURE_KEYPOINTS)) * 0.1  # apart, so no keypoint is another's twin
+    motion = Motion(keypoints, FEATURE_KEYPOINTS, fps, "right", None)
+    stages = diag.window_stages(motion)
+    assert np.bincount(stages, minlength=5).tolist() == [0, 3, 16, 4, 3]
+    assert len(stages) == len(window_features(motion))
+    split = diag.stage_split([motion], [motion])
+    assert split["hold"]["share"] == pytest.approx(16 / 26) and split["hold"]["clips_share"] == pytest.approx(16 / 26)
+    assert split["hold"]["frechet_distance"] == pytest.approx(0.0, abs=1e-6)
+    assert split["raise"]["frechet_distance"] is None  # 3 windows: too few for a covariance
