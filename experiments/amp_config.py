@@ -137,8 +137,13 @@ def learning_rate_at(exp: dict, iteration: int) -> float:
     """The PPO learning rate of ``iteration`` (0-based): ``algorithm.learning_rate`` decayed linearly to
     ``lr_final_fraction`` of it at the experiment's last iteration (1.0: fixed)."""
     lr = float(exp["algorithm"]["learning_rate"])
+    return lr * (1.0 - (1.0 - float(exp["lr_final_fraction"])) * _schedule_progress(exp, iteration))
+
+
+def _schedule_progress(exp: dict, iteration: int) -> float:
+    """How far ``iteration`` (0-based) is through the experiment, 0 at the first, 1 at the last and after."""
     last = max(int(exp["iterations"]) - 1, 1)
-    return lr * (1.0 - (1.0 - float(exp["lr_final_fraction"])) * min(max(iteration, 0), last) / last)
+    return min(max(iteration, 0), last) / last
 
 
 def action_std_at(exp: dict, iteration: int) -> float:
@@ -148,8 +153,7 @@ def action_std_at(exp: dict, iteration: int) -> float:
     start = float(exp["actor"]["distribution_cfg"].get("init_std", 1.0))
     if exp["action_std_final"] is None:
         return start
-    last = max(int(exp["iterations"]) - 1, 1)
-    return start + (float(exp["action_std_final"]) - start) * min(max(iteration, 0), last) / last
+    return start + (float(exp["action_std_final"]) - start) * _schedule_progress(exp, iteration)
 
 
 def set_action_std(runner, std: float) -> None:

@@ -53,10 +53,15 @@ HOLD_SAG_SIGMA_M = 0.05
 """m: ``hold_sag_weight``'s scale: a sag of this beyond the clips' costs 63 % of the weight."""
 
 
+def _pointing_wrist(clip) -> np.ndarray:
+    """(T, 3) the clip's pointing wrist."""
+    return clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+
+
 def _hold_sag(clip) -> float:
     """The farthest the clip's pointing wrist falls back, within its hold, from the farthest it has
     been from its rest (its first frame) so far in the hold, m (``hold_sag_weight``)."""
-    wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+    wrist = _pointing_wrist(clip)
     d = np.linalg.norm(wrist - wrist[0], axis=1)[int(clip.phase_bounds[1]):int(clip.phase_bounds[2]) + 1]
     return float(np.max(np.maximum.accumulate(d) - d)) if len(d) else 0.0
 
@@ -69,7 +74,7 @@ def _pace_table(clips) -> np.ndarray:
     from the hold's end to the rest); the frame's own time elsewhere."""
     table = np.full((len(clips), max(c.num_frames for c in clips)), -1.0)
     for k, c in enumerate(clips):
-        wrist = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        wrist = _pointing_wrist(c)
         d = np.linalg.norm(wrist - wrist[0], axis=1)
         t = np.arange(c.num_frames) / c.fps
         tau = t.copy()
@@ -85,7 +90,7 @@ def _pace_table(clips) -> np.ndarray:
 
 def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
     """(T, 3) the clip's pointing wrist resampled at the control rate (linear interpolation)."""
-    wrist = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+    wrist = _pointing_wrist(clip)
     t = np.arange(len(wrist)) / clip.fps
     at = np.arange(0.0, t[-1] + 1e-9, 1.0 / control_hz)
     return np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
