@@ -198,6 +198,12 @@ class PointingEnvCfg:
     """> 0: wherever r_G pays r_pt, also pay R_PT_MAX·exp(−(θ/σ)²) of the pointing angle θ (ours). r_pt
     is nearly linear in θ (1° costs 0.0055 of its 0.632), too faint beside the style reward to make a
     policy aim within the 2–3° that a mean r_pt of 0.62 needs; this term is steep there. 0: off."""
+    aim_in_hold: bool = False
+    """With ``aim_sigma_deg`` > 0, pay the aim bonus only while the clip holds, not over its raise.
+    Ours (session 26): over the raise the bonus is the ramp's weight times exp(−(θ/σ)²), uncapped,
+    so an arm already on the target early in the clip's raise earns up to R_PT_MAX a step more than
+    one that keeps up with the ramp, which ``cap_latch`` was meant to stop: a reason to set off early
+    and throw the raise."""
     episode_margin_s: float = 0.5
     """Episode length = the clip's duration plus this margin, seconds."""
     random_start_fraction: float = 0.25

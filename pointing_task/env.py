@@ -556,7 +556,7 @@ class PointingVecEnv(VecEnv):
             self._gate, self._rest_end, self._rest_wrist, cfg.rest_sigma_m, cfg.rest_after_point,
             cfg.rest_before_raise, cfg.rest_progress, self._retract_from, cfg.lead_in_sigma_m, self._hold_best,
             self._start_r_pt, cfg.rest_after_raise, self._hold_raise, cfg.rest_settle_sigma_m,
-            math.radians(cfg.aim_sigma_deg), cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
+            math.radians(cfg.aim_sigma_deg), cfg.aim_in_hold, cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             self._pace, self.library.clip_fps, o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
         blown = o["blown"]
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference

@@ -101,7 +101,7 @@ def squared_distance(p, q) -> float:
 def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, clip_right, elbow_sites, wrist_sites,
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
                   rest_after_point, rest_before_raise, rest_progress, retract_from, lead_in_sigma, hold_best, start_r_pt,
-                  rest_after_raise, hold_raise, settle_sigma, aim_sigma, max_speed, free_root,
+                  rest_after_raise, hold_raise, settle_sigma, aim_sigma, aim_in_hold, max_speed, free_root,
                   fall_height, pace, pace_fps, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
@@ -137,7 +137,8 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
             goal[i] = min(r_pt, weight * R_PT_MAX) if (active[i] and not blown[i]) else 0.0
         else:
             goal[i] = weight * r_pt if (active[i] and not blown[i]) else 0.0
-        if aim_sigma > 0.0 and active[i] and not blown[i]:  # a sharp bonus for aiming within a few degrees
+        if aim_sigma > 0.0 and active[i] and not blown[i] and (
+                not aim_in_hold or hold_start[c] <= time[i] <= hold_end[c]):  # a sharp bonus for aiming within a few degrees
             goal[i] += weight * R_PT_MAX * math.exp(-(ang / aim_sigma) ** 2)
         if (gate == 3 or gate == 4 or gate == 5) and time[i] > hold_end[c] and not blown[i]:  # latched: the pose no longer matters
             goal[i] = hold_best[i]

@@ -49,7 +49,7 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
                 rest_after_point: bool = False, rest_before_raise: bool = False, rest_progress: bool = False,
                 retract_from_m: float = 1.0, lead_in_sigma_m: float = 0.0,
                 rest_after_raise: bool = False, hold_raise_m: float = 0.0, rest_settle_sigma_m: float = 0.0,
-                aim_sigma_deg: float = 0.0,
+                aim_sigma_deg: float = 0.0, aim_in_hold: bool = False,
                 action_rate: float = 0.0, action_rate_weight: float = 0.0,
                 ramp_t: float | None = None) -> tuple[float, float]:
     """r_G of one step, and the hold's best r_pt after it (``pointing_task.config.PointingEnvCfg``).
@@ -59,7 +59,7 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
         t: the clip time after the step, seconds.
         clip: the reference clip's phase times.
         gate, rest_sigma_m, rest_after_point, rest_before_raise, rest_progress, lead_in_sigma_m,
-            rest_after_raise, rest_settle_sigma_m, aim_sigma_deg, action_rate_weight: the env config's
+            rest_after_raise, rest_settle_sigma_m, aim_sigma_deg, aim_in_hold, action_rate_weight: the env config's
             fields of those names.
         retract_from_m: ``rest_progress``'s d₀, the clip wrist's distance from its rest at the hold's end.
         hold_best: the best r_pt of this episode's hold before the step.
@@ -76,7 +76,8 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
     weight = goal_weight(gate, tr, clip)
     # cap_latch: over the raise the weight caps r_pt (weight · R_PT_MAX), so being ahead earns nothing
     goal = min(r_pt, weight * R_PT_MAX) if gate == "cap_latch" else weight * r_pt
-    if aim_sigma_deg > 0 and weight > 0:  # a sharp bonus for aiming within a few degrees
+    in_hold = clip.hold_start <= t <= clip.hold_end
+    if aim_sigma_deg > 0 and weight > 0 and (in_hold or not aim_in_hold):  # a sharp bonus for aiming within a few degrees
         goal += weight * R_PT_MAX * math.exp(-(angle_rad / math.radians(aim_sigma_deg)) ** 2)
     if gate in ("latch", "hold_latch", "cap_latch") and t > clip.hold_end:  # after the hold: the hold's best, whatever the pose
         goal = hold_best

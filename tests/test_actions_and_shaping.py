@@ -142,6 +142,26 @@ def test_aim_bonus_by_hand():
     assert paid > 0  # steps with r_pt paid also carried the bonus (tiny for random arms, but not zero)
 
 
+def test_aim_bonus_in_hold_only_by_hand():
+    kw = dict(goal_gate="cap_latch", random_start_fraction=0.5, aim_sigma_deg=20.0, nthread=1)
+    plain = make_vec_env("Pointing-All-v0", 8, seed=0, **kw)
+    hold = make_vec_env("Pointing-All-v0", 8, seed=0, aim_in_hold=True, **kw)
+    raised = held = 0
+    for r, r_hold in paired_rewards(plain, hold, 120, seed=2):
+        c, t = hold._clip, hold._time
+        raise_start, hold_start, hold_end = (h[c] for h in hold._hold)
+        bonus = R_PT_MAX * np.exp(-(hold._out["angle_deg"] / 20.0) ** 2)
+        weight = np.array([kernels.goal_weight(5, t[i], raise_start[i], hold_start[i], hold_end[i]) for i in range(8)])
+        in_hold = (hold_start <= t) & (t <= hold_end)
+        # the plain env pays weight · bonus over the raise and the hold; the hold-only one the hold's share alone
+        expected = np.where((weight > 0) & ~in_hold & (t <= hold_end), -weight * bonus, 0.0)
+        keep = hold._steps > 0
+        np.testing.assert_allclose((r_hold - r).numpy()[keep], expected[keep], atol=1e-6)
+        raised += int((expected[keep] < -1e-4).sum())
+        held += int((keep & in_hold).sum())
+    assert raised > 0 and held > 0  # both the raise's (withheld) and the hold's (kept) bonus were reached
+
+
 def test_hand_choice_follows_the_data():
     # constructed: right hand for azimuths below +10°, left above; the fitted switch lies between
     az = np.radians(np.r_[np.linspace(-80, 5, 30), np.linspace(15, 80, 30)])

@@ -502,12 +502,13 @@ REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards
          trim_lead_in=True, random_start_fraction=0.9),
     dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, pace_by_clip=True,
          trim_lead_in=True, random_start_fraction=0.5),
+    dict(goal_gate="cap_latch", aim_sigma_deg=20.0, aim_in_hold=True, trim_lead_in=True, random_start_fraction=0.5),
 ]
 
 
 @pytest.mark.parametrize("options", REFERENCE_CONFIGS,
                          ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "cap_latch_trimmed", "hold_latch",
-                              "rest_progress", "rest_after_raise", "rest_settle", "paced"])
+                              "rest_progress", "rest_after_raise", "rest_settle", "paced", "aim_in_hold"])
 def test_kernel_reward_equals_the_plain_python_reference(options):
     from motions.reward import pointing_angle
     from pointing_task.rewards import ClipTiming, goal_reward, hold_raise
@@ -538,7 +539,7 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
                 rest_before_raise=cfg.rest_before_raise, rest_progress=cfg.rest_progress,
                 retract_from_m=float(env._retract_from[c]), lead_in_sigma_m=cfg.lead_in_sigma_m,
                 rest_after_raise=cfg.rest_after_raise, hold_raise_m=raised, rest_settle_sigma_m=cfg.rest_settle_sigma_m,
-                aim_sigma_deg=cfg.aim_sigma_deg,
+                aim_sigma_deg=cfg.aim_sigma_deg, aim_in_hold=cfg.aim_in_hold,
                 action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight,
                 ramp_t=paced_by_hand(env, c, float(env._time[i])) if cfg.pace_by_clip else None)
             assert float(r[i]) == pytest.approx(expected, abs=1e-5)
