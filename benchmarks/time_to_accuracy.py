@@ -41,7 +41,7 @@ def main(argv=None) -> int:
 
     from rsl_rl.runners import OnPolicyRunner
 
-    from experiments.amp_config import action_std_at, set_action_std
+    from experiments.amp_config import apply_noise_schedules
     from experiments.config import load_experiment, train_cfg
     from experiments.train import learn_more, use_update_threads
     from experiments.validation import gesture_scores
@@ -76,8 +76,7 @@ def main(argv=None) -> int:
     next_eval = args.eval_every
     while trained < args.minutes:
         t0 = time.perf_counter()
-        if exp["action_std_final"] is not None:  # as training does, by iteration (the experiment's count)
-            set_action_std(runner, action_std_at(exp, iterations))
+        apply_noise_schedules(runner, exp, iterations)  # as training does, by iteration (the experiment's count)
         learn_more(runner, 10, continuing=iterations > 0, random_start=iterations == 0)
         trained += (time.perf_counter() - t0) / 60
         iterations += 10

@@ -31,6 +31,7 @@ DEFAULTS = {
     "update_threads": 2,
     "lr_final_fraction": 1.0,
     "action_std_final": None,
+    "input_noise_final": None,
     "validate_every": 0,
     "validation_targets": 64,
 }
@@ -87,6 +88,7 @@ def experiment_model():
         "update_threads": (pydantic.PositiveInt, ...),
         "lr_final_fraction": (pydantic.confloat(gt=0.0, le=1.0), ...),
         "action_std_final": (pydantic.confloat(gt=0.0, le=1.0) | None, ...),
+        "input_noise_final": (pydantic.confloat(ge=0.0, le=10.0) | None, ...),
         "validate_every": (pydantic.NonNegativeInt, ...),
         "validation_targets": (pydantic.PositiveInt, ...)})
 
@@ -154,6 +156,25 @@ def action_std_at(exp: dict, iteration: int) -> float:
     if exp["action_std_final"] is None:
         return start
     return start + (float(exp["action_std_final"]) - start) * _schedule_progress(exp, iteration)
+
+
+def input_noise_at(exp: dict, iteration: int) -> float:
+    """The discriminator's instance noise (``amp_cfg.input_noise``) for the update of ``iteration``
+    (0-based), decayed linearly to ``input_noise_final`` at the experiment's last iteration (None: fixed)."""
+    start = float(exp["algorithm"]["amp_cfg"].get("input_noise", 0.0))
+    if exp["input_noise_final"] is None:
+        return start
+    return start + (float(exp["input_noise_final"]) - start) * _schedule_progress(exp, iteration)
+
+
+def apply_noise_schedules(runner, exp: dict, iteration: int) -> None:
+    """Set the action noise (``action_std_final``) and the discriminator's instance noise
+    (``input_noise_final``) of an rsl-rl runner for ``iteration``'s rollout and update; fixed ones
+    are left as they are."""
+    if exp["action_std_final"] is not None:
+        set_action_std(runner, action_std_at(exp, iteration))
+    if exp["input_noise_final"] is not None:
+        runner.alg.amp_cfg.input_noise = input_noise_at(exp, iteration)
 
 
 def set_action_std(runner, std: float) -> None:

@@ -18,6 +18,7 @@ Top-level keys (all optional except ``name``):
     update_threads: 2           # torch threads for the update (collection always uses 1)
     lr_final_fraction: 1.0      # PPO's learning rate decays linearly to this fraction of it by the last iteration (1: fixed)
     action_std_final: null      # the fixed action noise σ decays linearly from actor.distribution_cfg.init_std to this by the last iteration (null: fixed)
+    input_noise_final: null     # the discriminator's instance noise decays linearly from amp_cfg.input_noise to this by the last iteration (null: fixed)
     validate_every: 0           # iterations between validations; the best is kept as policy.pt (0: the last)
     validation_targets: 64      # gestures per validation (experiments/validation.py)
 

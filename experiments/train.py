@@ -26,7 +26,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from experiments.amp_config import (action_std_at, learning_rate_at, mirror_twins, set_action_std, task_ids,
+from experiments.amp_config import (apply_noise_schedules, learning_rate_at, mirror_twins, task_ids,
                                    trained_task_ids, train_cfg)
 from experiments.errors import ExperimentError, git_commit
 from experiments.validation import PolicyValidator
@@ -306,8 +306,7 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
 
     if exp["lr_final_fraction"] < 1.0:
         set_learning_rate(first)
-    if exp["action_std_final"] is not None:  # the noise of the next rollout (a resumed run's too)
-        set_action_std(runner, action_std_at(exp, first))
+    apply_noise_schedules(runner, exp, first)  # the noise of the next rollout and update (a resumed run's too)
 
     def after_update() -> None:
         """Tick the bar; every validate_every iterations score the policy and keep the best
@@ -318,8 +317,7 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
         bar.update(1)
         if exp["lr_final_fraction"] < 1.0:
             set_learning_rate(iteration + 1)
-        if exp["action_std_final"] is not None:
-            set_action_std(runner, action_std_at(exp, iteration + 1))
+        apply_noise_schedules(runner, exp, iteration + 1)
         for key in DISCRIMINATOR_STATS:
             if key in losses:
                 disc_sums[key] = disc_sums.get(key, 0.0) + float(losses[key])

@@ -357,6 +357,36 @@ def test_validation_score_shrinks_a_gesture_that_waves_the_free_arm():
     assert gesture_scores([waving], target, peak_limit=100.0)["score"] == pytest.approx(still / 2, rel=0.05)
 
 
+def test_instance_noise_decays_linearly_with_the_action_noise():
+    import copy
+
+    from rsl_rl.runners import OnPolicyRunner
+
+    from experiments.amp_config import apply_noise_schedules, input_noise_at
+    from experiments.config import train_cfg
+    from pointing_task import make_vec_env
+
+    exp = load_experiment(Path("experiments/amp_pfnn_8.yaml"),
+                          ["input_noise_final=0.2", "action_std_final=0.02", "num_envs=64"])
+    # the recipe's 1.0 + (0.2 − 1.0) · i / 1999: 1.0 first, 0.6 halfway, 0.2 at the last iteration and after
+    assert input_noise_at(exp, 0) == pytest.approx(1.0)
+    assert input_noise_at(exp, 999.5) == pytest.approx(0.6)
+    assert input_noise_at(exp, 1999) == pytest.approx(0.2)
+    assert input_noise_at(exp, 5000) == pytest.approx(0.2)
+    assert input_noise_at({**exp, "input_noise_final": None}, 1999) == pytest.approx(1.0)
+    env = make_vec_env("Pointing-K8-Cluster3-v0", 64, seed=0, nthread=1, **exp["env"])
+    runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
+    assert runner.alg.amp_cfg.input_noise == pytest.approx(1.0)
+    apply_noise_schedules(runner, exp, 999.5)  # both schedules, halfway
+    assert runner.alg.amp_cfg.input_noise == pytest.approx(0.6)
+    assert float(runner.alg.actor.distribution.std_param.mean()) == pytest.approx(0.06)
+    fixed = load_experiment(Path("experiments/amp_pfnn_8.yaml"), ["num_envs=64"])
+    apply_noise_schedules(runner, fixed, 1999)  # neither schedule: left as they are
+    assert runner.alg.amp_cfg.input_noise == pytest.approx(0.6)
+    with pytest.raises(ExperimentError, match="input_noise_final"):
+        load_experiment(Path("experiments/amp_pfnn_8.yaml"), ["input_noise_final=-1"])
+
+
 def test_action_noise_decays_linearly_to_its_final_sigma(tmp_path):
     import copy
 
