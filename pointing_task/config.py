@@ -273,6 +273,15 @@ class PointingEnvCfg:
     ``hold_still_weight``'s signal noise, while a sag accumulates and the noise averages out. Ours
     (session 25): the shipped policies' wrists sink 12 cm through the clip's hold with the forearm
     re-aimed at the target, so r_pt barely pays for holding the reach. 0: off."""
+    hold_fall_weight: float = 0.0
+    """> 0: while the clip holds, subtract this × (f / 0.05 m)² from r_G, f = max(0, d₀ − d − f_clips),
+    where d is the pointing wrist's distance from the clip's rest wrist, d₀ that distance at the
+    episode's first step in the hold, and f_clips the farthest any of the task's clips comes back so
+    (``PointingEnv.hold_fall_limit_m``). Ours (session 26), after ``hold_sag_weight``: measured from
+    the hold's first position instead of the largest so far, and squared instead of bounded, so that
+    the exploration noise adds a small cost (the running largest is biased up by the noise, and the
+    bounded charge sat near its cap) and the gradient toward holding the reach stays. Never raising
+    costs nothing here, and neither does raising on into the hold. 0: off."""
     free_arm_weight: float = 0.0
     """> 0: subtract this × max(0, d − d_clips)² (d in m) from r_G, where d is how far the free
     (non-pointing) wrist is from where the clip's free wrist starts, and d_clips the farthest any of the
@@ -354,6 +363,8 @@ class PointingEnvCfg:
             bad("hold_still_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.hold_sag_weight < math.inf):
             bad("hold_sag_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.hold_fall_weight < math.inf):
+            bad("hold_fall_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.free_arm_weight < math.inf):
             bad("free_arm_weight", "must be a finite number ≥ 0")
         if self.nthread < 0:

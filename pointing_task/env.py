@@ -66,6 +66,14 @@ def _hold_sag(clip) -> float:
     return float(np.max(np.maximum.accumulate(d) - d)) if len(d) else 0.0
 
 
+def _hold_fall(clip) -> float:
+    """The farthest the clip's pointing wrist comes back toward its rest (its first frame), within its
+    hold, from where it was when the hold started, m (``hold_fall_weight``)."""
+    wrist = _pointing_wrist(clip)
+    d = np.linalg.norm(wrist - wrist[0], axis=1)[int(clip.phase_bounds[1]):int(clip.phase_bounds[2]) + 1]
+    return float(max(np.max(d[0] - d), 0.0)) if len(d) else 0.0
+
+
 def _pace_table(clips) -> np.ndarray:
     """(clips, frames) ``pace_by_clip``'s warped clip time at each frame (−1 past a clip's end): over the
     raise, raise start + p·(hold start − raise start), p the clip's share of its way up (its wrist's
@@ -249,6 +257,9 @@ class PointingVecEnv(VecEnv):
         self.hold_sag_limit_m = max(_hold_sag(c) for c in self.library.clips)
         """The farthest any of the task's clips lets its pointing wrist fall back within its hold from
         its farthest reach from rest there, m (``hold_sag_weight``)."""
+        self.hold_fall_limit_m = max(_hold_fall(c) for c in self.library.clips)
+        """The farthest any of the task's clips lets its pointing wrist come back toward rest within its
+        hold from where it was at the hold's start, m (``hold_fall_weight``)."""
         self.free_arm_limit_m = max(_free_arm_excursion(c) for c in self.library.clips)
         """The farthest any of the task's clips takes its free wrist from where it starts, m
         (``free_arm_weight``)."""
@@ -332,6 +343,8 @@ class PointingVecEnv(VecEnv):
         self._hold_excess = np.zeros(n)
         self._hold_reach = np.zeros(n)  # farthest the pointing wrist has been from rest in this hold (hold_sag_weight)
         self._hold_sag = np.zeros(n)
+        self._hold_from = np.full(n, np.nan)  # the pointing wrist's distance from rest as this hold began (hold_fall_weight)
+        self._hold_fall = np.zeros(n)
         self._overaccel = np.zeros(n)
         self._free_excess = np.zeros(n)
         self._amp = np.zeros((n, self._amp_width), dtype=np.float32)  # the kernel's φ(s), no target
@@ -467,6 +480,7 @@ class PointingVecEnv(VecEnv):
         self._hold_best[ids] = np.where(times > self._hold[2][clip_ids], R_PT_MAX, 0.0)
         self._hold_raise[ids] = np.where(times > self._hold[2][clip_ids], self._retract_from[clip_ids], 0.0)
         self._hold_reach[ids] = 0.0
+        self._hold_from[ids] = np.nan
         hand = self._clip_right[clip_ids].astype(np.int64)
         rows = self._site_xpos[ids]
         self._start_r_pt[ids] = pointing_reward(rows[np.arange(k), self._elbow[hand]],
@@ -577,14 +591,19 @@ class PointingVecEnv(VecEnv):
                 self._hold_excess = np.where(holding, np.maximum(
                     np.linalg.norm(velocity, axis=1) - self.hold_speed_limit_mps, 0.0), 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.hold_still_weight * -np.expm1(-(self._hold_excess / HOLD_SIGMA_MPS) ** 2))
-        if cfg.hold_sag_weight > 0:  # the pointing wrist falling back from its reach while the clip holds
+        if cfg.hold_sag_weight > 0 or cfg.hold_fall_weight > 0:  # the pointing wrist coming back while the clip holds
             clip = self._clip
             holding = (self._time >= self._hold[1][clip]) & (self._time <= self._hold[2][clip]) & ~blown
             site = self._wrist[self._clip_right[clip].astype(np.int64)]
             d = np.linalg.norm(self._site_xpos[self._all_rows, site] - self._rest_wrist[clip], axis=1)
-            self._hold_reach = np.where(holding, np.maximum(self._hold_reach, d), self._hold_reach)
-            self._hold_sag = np.where(holding, np.maximum(self._hold_reach - d - self.hold_sag_limit_m, 0.0), 0.0)
-            o["goal"] -= cfg.hold_sag_weight * -np.expm1(-(self._hold_sag / HOLD_SAG_SIGMA_M) ** 2)
+            if cfg.hold_sag_weight > 0:  # from its farthest reach so far, bounded
+                self._hold_reach = np.where(holding, np.maximum(self._hold_reach, d), self._hold_reach)
+                self._hold_sag = np.where(holding, np.maximum(self._hold_reach - d - self.hold_sag_limit_m, 0.0), 0.0)
+                o["goal"] -= cfg.hold_sag_weight * -np.expm1(-(self._hold_sag / HOLD_SAG_SIGMA_M) ** 2)
+            if cfg.hold_fall_weight > 0:  # from where it was as the hold began, squared
+                self._hold_from = np.where(holding & np.isnan(self._hold_from), d, self._hold_from)
+                self._hold_fall = np.where(holding, np.maximum(self._hold_from - d - self.hold_fall_limit_m, 0.0), 0.0)
+                o["goal"] -= cfg.hold_fall_weight * (self._hold_fall / HOLD_SAG_SIGMA_M) ** 2
         if cfg.free_arm_weight > 0:  # the free wrist farther from its start than any clip's goes
             free_site = self._wrist[1 - self._clip_right[self._clip].astype(np.int64)]
             d = np.linalg.norm(self._site_xpos[self._all_rows, free_site] - self._free_rest[self._clip], axis=1)
@@ -630,6 +649,8 @@ class PointingVecEnv(VecEnv):
             log["/env/hold_excess_mps"] = float(self._hold_excess.mean())
         if self.cfg.hold_sag_weight > 0:
             log["/env/hold_sag_m"] = float(self._hold_sag.mean())
+        if self.cfg.hold_fall_weight > 0:
+            log["/env/hold_fall_m"] = float(self._hold_fall.mean())
         if self.cfg.overaccel_weight > 0:
             log["/env/overaccel_mps2"] = float(self._overaccel.mean())
         if self.cfg.free_arm_weight > 0:

@@ -417,3 +417,38 @@ def test_hold_sag_penalty_by_hand():
         spared += int((live & ~holding).sum())
         reach[~live] = 0.0  # a reset starts a new hold
     assert paid > 0 and spared > 0  # a falling wrist pays in the hold only
+
+
+def test_hold_fall_penalty_by_hand():
+    cfg = {**REST, "random_start_fraction": 1.0}
+    base = make_vec_env("Pointing-All-v0", 8, seed=3, **cfg)
+    fall_env = make_vec_env("Pointing-All-v0", 8, seed=3, hold_fall_weight=0.1, **cfg)
+    falls = []
+    for c in fall_env.library.clips:  # the limit: the clips' farthest fall from where their hold began
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        d = np.linalg.norm(w - w[0], axis=1)
+        falls += [d[c.phase_bounds[1]] - d[f] for f in range(c.phase_bounds[1], c.phase_bounds[2] + 1)]
+    assert fall_env.hold_fall_limit_m == pytest.approx(max(falls), rel=1e-9)
+    assert 0.0 < fall_env.hold_fall_limit_m < 0.05  # the clips hold their reach
+    gen = torch.Generator().manual_seed(0)
+    start = np.full(8, np.nan)
+    paid = spared = 0
+    rows = np.arange(8)
+    for _ in range(40):
+        clip = fall_env._clip.copy()
+        a = torch.clamp(0.4 * torch.randn(8, base.num_actions, generator=gen), -1, 1)
+        _, r, _, _ = base.step(a)
+        _, r_fall, _, _ = fall_env.step(a)
+        live = fall_env._steps > 0
+        t = np.where(live, fall_env._time, -1.0)  # the clip time after the step
+        holding = (t >= fall_env._hold[1][clip]) & (t <= fall_env._hold[2][clip])
+        hand = fall_env._clip_right[clip].astype(np.int64)
+        d = np.linalg.norm(fall_env._site_xpos[rows, fall_env._wrist[hand]] - fall_env._rest_wrist[clip], axis=1)
+        start = np.where(holding & np.isnan(start), d, start)  # the hold's first step
+        fall = np.where(holding, np.maximum(start - d - fall_env.hold_fall_limit_m, 0.0), 0.0)
+        expected = 0.1 * (fall / 0.05) ** 2  # squared, unbounded: 0.1 at 5 cm beyond the clips', 0.4 at 10
+        np.testing.assert_allclose((r - r_fall).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        paid += int((expected[live] > 1e-3).sum())
+        spared += int((live & ~holding).sum())
+        start[~live] = np.nan  # a reset starts a new hold
+    assert paid > 0 and spared > 0  # a falling wrist pays in the hold only
