@@ -242,12 +242,8 @@ def discriminator_loss(discriminator, cfg: AMPConfig, policy_x: torch.Tensor, po
         policy_x = policy_x + cfg.input_noise * torch.randn_like(policy_x)
         expert_x = expert_x + cfg.input_noise * torch.randn_like(expert_x)
     expert_x = expert_x.detach().requires_grad_(True)
-    if cfg.fused_disc_forward:  # one pass over both sets: the network is row-wise, so the logits are the same
-        logits = discriminator(torch.cat([policy_x, expert_x]), torch.cat([policy_phase, expert_phase]))
-        d_policy, d_expert = logits[:policy_x.shape[0]], logits[policy_x.shape[0]:]
-    else:
-        d_policy = discriminator(policy_x, policy_phase)
-        d_expert = discriminator(expert_x, expert_phase)
+    d_policy = discriminator(policy_x, policy_phase)
+    d_expert = discriminator(expert_x, expert_phase)
     if cfg.loss == "lsgan":
         loss = 0.5 * (((d_expert - 1.0) ** 2).mean() + ((d_policy + 1.0) ** 2).mean())
     else:

@@ -55,10 +55,6 @@ class AMPConfig:
     """Compute the critic's values V(s_t) of a rollout in one pass before the returns, on the update's
     threads, instead of one pass per step in ``act`` (the critic and its normaliser do not change during
     a rollout, so the values are the same; feed-forward critics only). False: rsl-rl's per-step values."""
-    fused_disc_forward: bool = False
-    """The discriminator's training step scores the policy and expert pairs in one forward pass over
-    both sets instead of one each; the network is row-wise, so the logits are the same. False (the
-    default): two passes (issue 19: measured before it is made the default)."""
     fused_adam: bool = True
     """Adam (PPO's, when its optimizer is Adam, and the discriminator's) as the fused implementation:
     one kernel over all parameters per step; the same update rule. False: torch's per-tensor Adam."""

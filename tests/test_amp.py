@@ -225,28 +225,3 @@ def test_fused_adam_is_adam():
     assert runner.alg.optimizer.defaults["fused"] and runner.alg.disc_optimizer.defaults["fused"]
     torch.testing.assert_close(fused, unfused, rtol=0.0, atol=1e-5)  # the same update rule, other rounding
     assert not torch.equal(fused, _trained_actor(steps=2)[0])  # and it trained
-
-
-@pytest.mark.parametrize("kind", ["mlp", "pfnn"])
-def test_one_discriminator_pass_over_both_sets_gives_the_two_passes_loss_and_gradients(kind):
-    from rsl_amp import make_discriminator
-
-    grads, losses = [], []
-    for fused in (False, True):
-        cfg = AMPConfig(amp_dim=5, discriminator=kind, hidden_dims=(32, 16), input_noise=0.5, fused_disc_forward=fused)
-        torch.manual_seed(3)
-        disc = make_discriminator(cfg)
-        gen = torch.Generator().manual_seed(4)
-        px, ex = torch.randn(64, 10, generator=gen), torch.randn(48, 10, generator=gen) + 1.0
-        pp, ep = torch.rand(64, generator=gen), torch.rand(48, generator=gen)
-        torch.manual_seed(5)  # the same instance noise
-        total, stats = discriminator_loss(disc, cfg, px, pp, ex, ep)
-        total.backward()
-        losses.append((total.item(), stats))
-        grads.append(torch.cat([p.grad.flatten() for p in disc.parameters()]))
-    (a, sa), (b, sb) = losses
-    assert b == pytest.approx(a, rel=1e-6)
-    for key in ("amp_grad_penalty", "amp_acc_policy", "amp_acc_expert", "amp_logit_policy", "amp_logit_expert"):
-        assert sb[key] == pytest.approx(sa[key], rel=1e-5, abs=1e-7)
-    assert sa["amp_grad_penalty"] > 0  # the penalty's graph runs through the fused pass too
-    torch.testing.assert_close(grads[1], grads[0], rtol=1e-5, atol=1e-6)
