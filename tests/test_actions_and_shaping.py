@@ -381,38 +381,50 @@ def test_hold_still_penalty_by_hand():
     assert paid > 0 and spared > 0  # a moving wrist pays in the hold only
 
 
-def test_hold_sag_penalty_by_hand():
-    cfg = {**REST, "random_start_fraction": 1.0}
-    base = make_vec_env("Pointing-All-v0", 8, seed=3, **cfg)
-    sag = make_vec_env("Pointing-All-v0", 8, seed=3, hold_sag_weight=2.0, **cfg)
-    falls = []
-    for c in sag.library.clips:  # the limit: the clips' farthest fall back from their reach in the hold
-        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
-        d = np.linalg.norm(w - w[0], axis=1)
-        best = 0.0
-        for f in range(c.phase_bounds[1], c.phase_bounds[2] + 1):
-            best = max(best, d[f])
-            falls.append(best - d[f])
-    assert sag.hold_sag_limit_m == pytest.approx(max(falls), rel=1e-9)
-    assert 0.0 < sag.hold_sag_limit_m < 0.05  # the clips hold their reach
+def _hold_steps(variant, steps: int = 40):
+    """Step a rest-pose env and ``variant`` (the same, plus a hold charge) with the same random actions;
+    yield each step's (live, holding, d, charge): which envs did not reset, which are in their clip's
+    hold (clip time after the step), the pointing wrist's distance from the clip's rest wrist, and
+    what the variant's r_G lost."""
+    base = make_vec_env("Pointing-All-v0", 8, seed=3, **{**REST, "random_start_fraction": 1.0})
     gen = torch.Generator().manual_seed(0)
-    reach = np.zeros(8)
-    paid = spared = 0
     rows = np.arange(8)
-    for _ in range(40):
-        clip = sag._clip.copy()
+    for _ in range(steps):
+        clip = variant._clip.copy()
         a = torch.clamp(0.4 * torch.randn(8, base.num_actions, generator=gen), -1, 1)
         _, r, _, _ = base.step(a)
-        _, r_sag, _, _ = sag.step(a)
-        live = sag._steps > 0
-        t = np.where(live, sag._time, -1.0)  # the clip time after the step
-        holding = (t >= sag._hold[1][clip]) & (t <= sag._hold[2][clip])
-        hand = sag._clip_right[clip].astype(np.int64)
-        d = np.linalg.norm(sag._site_xpos[rows, sag._wrist[hand]] - sag._rest_wrist[clip], axis=1)
+        _, r_variant, _, _ = variant.step(a)
+        live = variant._steps > 0
+        t = np.where(live, variant._time, -1.0)
+        holding = (t >= variant._hold[1][clip]) & (t <= variant._hold[2][clip])
+        hand = variant._clip_right[clip].astype(np.int64)
+        d = np.linalg.norm(variant._site_xpos[rows, variant._wrist[hand]] - variant._rest_wrist[clip], axis=1)
+        yield live, holding, d, (r - r_variant).numpy()
+
+
+def _clip_hold_distances(clip) -> np.ndarray:
+    """The clip's pointing wrist's distance from its first frame over its hold's frames."""
+    w = clip.keypoints[:, list(clip.keypoint_names).index(f"{clip.hand}_wrist")]
+    return np.linalg.norm(w - w[0], axis=1)[clip.phase_bounds[1]:clip.phase_bounds[2] + 1]
+
+
+def test_hold_sag_penalty_by_hand():
+    sag = make_vec_env("Pointing-All-v0", 8, seed=3, **{**REST, "random_start_fraction": 1.0}, hold_sag_weight=2.0)
+    falls = []
+    for c in sag.library.clips:  # the limit: the clips' farthest fall back from their reach in the hold
+        best = 0.0
+        for d in _clip_hold_distances(c):
+            best = max(best, d)
+            falls.append(best - d)
+    assert sag.hold_sag_limit_m == pytest.approx(max(falls), rel=1e-9)
+    assert 0.0 < sag.hold_sag_limit_m < 0.05  # the clips hold their reach
+    reach = np.zeros(8)
+    paid = spared = 0
+    for live, holding, d, charge in _hold_steps(sag):
         reach = np.where(holding, np.maximum(reach, d), reach)
         fall = np.where(holding, np.maximum(reach - d - sag.hold_sag_limit_m, 0.0), 0.0)
         expected = 2.0 * (1.0 - np.exp(-(fall / 0.05) ** 2))  # at most the weight, 2
-        np.testing.assert_allclose((r - r_sag).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(charge[live], expected[live], rtol=1e-5, atol=1e-6)
         paid += int((expected[live] > 1e-3).sum())
         spared += int((live & ~holding).sum())
         reach[~live] = 0.0  # a reset starts a new hold
@@ -420,34 +432,17 @@ def test_hold_sag_penalty_by_hand():
 
 
 def test_hold_fall_penalty_by_hand():
-    cfg = {**REST, "random_start_fraction": 1.0}
-    base = make_vec_env("Pointing-All-v0", 8, seed=3, **cfg)
-    fall_env = make_vec_env("Pointing-All-v0", 8, seed=3, hold_fall_weight=0.1, **cfg)
-    falls = []
-    for c in fall_env.library.clips:  # the limit: the clips' farthest fall from where their hold began
-        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
-        d = np.linalg.norm(w - w[0], axis=1)
-        falls += [d[c.phase_bounds[1]] - d[f] for f in range(c.phase_bounds[1], c.phase_bounds[2] + 1)]
-    assert fall_env.hold_fall_limit_m == pytest.approx(max(falls), rel=1e-9)
+    fall_env = make_vec_env("Pointing-All-v0", 8, seed=3, **{**REST, "random_start_fraction": 1.0}, hold_fall_weight=0.1)
+    falls = [d[0] - d for d in map(_clip_hold_distances, fall_env.library.clips)]  # from where the hold began
+    assert fall_env.hold_fall_limit_m == pytest.approx(max(f.max() for f in falls), rel=1e-9)
     assert 0.0 < fall_env.hold_fall_limit_m < 0.05  # the clips hold their reach
-    gen = torch.Generator().manual_seed(0)
     start = np.full(8, np.nan)
     paid = spared = 0
-    rows = np.arange(8)
-    for _ in range(40):
-        clip = fall_env._clip.copy()
-        a = torch.clamp(0.4 * torch.randn(8, base.num_actions, generator=gen), -1, 1)
-        _, r, _, _ = base.step(a)
-        _, r_fall, _, _ = fall_env.step(a)
-        live = fall_env._steps > 0
-        t = np.where(live, fall_env._time, -1.0)  # the clip time after the step
-        holding = (t >= fall_env._hold[1][clip]) & (t <= fall_env._hold[2][clip])
-        hand = fall_env._clip_right[clip].astype(np.int64)
-        d = np.linalg.norm(fall_env._site_xpos[rows, fall_env._wrist[hand]] - fall_env._rest_wrist[clip], axis=1)
+    for live, holding, d, charge in _hold_steps(fall_env):
         start = np.where(holding & np.isnan(start), d, start)  # the hold's first step
         fall = np.where(holding, np.maximum(start - d - fall_env.hold_fall_limit_m, 0.0), 0.0)
         expected = 0.1 * (fall / 0.05) ** 2  # squared, unbounded: 0.1 at 5 cm beyond the clips', 0.4 at 10
-        np.testing.assert_allclose((r - r_fall).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(charge[live], expected[live], rtol=1e-5, atol=1e-6)
         paid += int((expected[live] > 1e-3).sum())
         spared += int((live & ~holding).sum())
         start[~live] = np.nan  # a reset starts a new hold

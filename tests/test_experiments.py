@@ -357,14 +357,21 @@ def test_validation_score_shrinks_a_gesture_that_waves_the_free_arm():
     assert gesture_scores([waving], target, peak_limit=100.0)["score"] == pytest.approx(still / 2, rel=0.05)
 
 
-def test_instance_noise_decays_linearly_with_the_action_noise():
+def _cluster3_runner(exp: dict):
+    """K8 cluster 3's env (64 envs) and an rsl-rl runner of ``exp`` on it."""
     import copy
 
     from rsl_rl.runners import OnPolicyRunner
 
-    from experiments.amp_config import apply_noise_schedules, input_noise_at
     from experiments.config import train_cfg
     from pointing_task import make_vec_env
+
+    env = make_vec_env("Pointing-K8-Cluster3-v0", 64, seed=0, nthread=1, **exp["env"])
+    return env, OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
+
+
+def test_instance_noise_decays_linearly_with_the_action_noise():
+    from experiments.amp_config import apply_noise_schedules, input_noise_at
 
     exp = load_experiment(Path("experiments/amp_pfnn_8.yaml"),
                           ["input_noise_final=0.2", "action_std_final=0.02", "num_envs=64"])
@@ -374,8 +381,7 @@ def test_instance_noise_decays_linearly_with_the_action_noise():
     assert input_noise_at(exp, 1999) == pytest.approx(0.2)
     assert input_noise_at(exp, 5000) == pytest.approx(0.2)
     assert input_noise_at({**exp, "input_noise_final": None}, 1999) == pytest.approx(1.0)
-    env = make_vec_env("Pointing-K8-Cluster3-v0", 64, seed=0, nthread=1, **exp["env"])
-    runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
+    _, runner = _cluster3_runner(exp)
     assert runner.alg.amp_cfg.input_noise == pytest.approx(1.0)
     apply_noise_schedules(runner, exp, 999.5)  # both schedules, halfway
     assert runner.alg.amp_cfg.input_noise == pytest.approx(0.6)
@@ -388,13 +394,7 @@ def test_instance_noise_decays_linearly_with_the_action_noise():
 
 
 def test_action_noise_decays_linearly_to_its_final_sigma(tmp_path):
-    import copy
-
-    from rsl_rl.runners import OnPolicyRunner
-
     from experiments.amp_config import action_std_at, set_action_std
-    from experiments.config import train_cfg
-    from pointing_task import make_vec_env
 
     exp = load_experiment(Path("experiments/amp_pfnn_8.yaml"), ["action_std_final=0.03", "num_envs=64"])
     # 0.1 + (0.03 − 0.1) · i / 1999: 0.1 first, 0.03 at the last iteration and after, 0.065 halfway
@@ -403,8 +403,7 @@ def test_action_noise_decays_linearly_to_its_final_sigma(tmp_path):
     assert action_std_at(exp, 999.5) == pytest.approx(0.065)
     assert action_std_at(exp, 9000) == pytest.approx(0.03)
     assert action_std_at({**exp, "action_std_final": None}, 1999) == pytest.approx(0.1)
-    env = make_vec_env("Pointing-K8-Cluster3-v0", 64, seed=0, nthread=1, **exp["env"])
-    runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
+    env, runner = _cluster3_runner(exp)
     set_action_std(runner, 0.03)
     obs = env.get_observations()
     torch.manual_seed(0)
