@@ -573,6 +573,9 @@ class PointingVecEnv(VecEnv):
             math.radians(cfg.aim_sigma_deg), cfg.aim_in_hold, cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
             self._pace, self.library.clip_fps, o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
         blown = o["blown"]
+        if cfg.hold_still_weight > 0 or cfg.hold_sag_weight > 0 or cfg.hold_fall_weight > 0:
+            clip = self._clip  # while the clip holds (its clock is after the step now)
+            holding = (self._time >= self._hold[1][clip]) & (self._time <= self._hold[2][clip])
         if cfg.action_rate_weight > 0:  # smooth actions: the period-2 chatter is the second difference
             o["goal"] -= np.where(blown, 0.0, cfg.action_rate_weight * self._action_rate)
         if moves:  # faster, or changing speed faster, than any clip's pointing wrist does
@@ -585,15 +588,12 @@ class PointingVecEnv(VecEnv):
                 self._overaccel = np.maximum(accel - self.wrist_accel_limit_mps2, 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.overaccel_weight * self._overaccel ** 2)
                 self._wrist_velocity[:] = velocity  # a reset (after this step) sets its env's from the clip
-            if cfg.hold_still_weight > 0:  # still while the clip holds (its clock is after the step now)
-                clip = self._clip
-                holding = (self._time >= self._hold[1][clip]) & (self._time <= self._hold[2][clip])
+            if cfg.hold_still_weight > 0:  # still while the clip holds
                 self._hold_excess = np.where(holding, np.maximum(
                     np.linalg.norm(velocity, axis=1) - self.hold_speed_limit_mps, 0.0), 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.hold_still_weight * -np.expm1(-(self._hold_excess / HOLD_SIGMA_MPS) ** 2))
         if cfg.hold_sag_weight > 0 or cfg.hold_fall_weight > 0:  # the pointing wrist coming back while the clip holds
-            clip = self._clip
-            holding = (self._time >= self._hold[1][clip]) & (self._time <= self._hold[2][clip]) & ~blown
+            holding = holding & ~blown
             site = self._wrist[self._clip_right[clip].astype(np.int64)]
             d = np.linalg.norm(self._site_xpos[self._all_rows, site] - self._rest_wrist[clip], axis=1)
             if cfg.hold_sag_weight > 0:  # from its farthest reach so far, bounded
