@@ -81,15 +81,18 @@ def window_stages(motion) -> np.ndarray:
     return np.array([stage[a + w // 2] for a in range(0, max(len(d) - w, 0) + 1, s)])
 
 
-def stage_split(motions, gt_motions) -> dict:
+def stage_split(motions, gt_motions, feats=None, gt_feats=None) -> dict:
     """Per stage: the share of the system's windows and of the clips' in it, and the Fréchet distance
-    between the two sets of windows there (None with fewer than 10 windows on either side)."""
+    between the two sets of windows there (None with fewer than 10 windows on either side).
+    ``feats``/``gt_feats``: the motions' stacked :func:`naturalness.window_features`, if already made."""
     from pointing_task.evaluation import naturalness as nat
 
-    def split(ms):
-        return (np.concatenate([nat.window_features(m) for m in ms]), np.concatenate([window_stages(m) for m in ms]))
+    def stack(ms):
+        return np.concatenate([nat.window_features(m) for m in ms])
 
-    (f, st), (g, gst) = split(motions), split(gt_motions)
+    f = stack(motions) if feats is None else feats
+    g = stack(gt_motions) if gt_feats is None else gt_feats
+    st, gst = (np.concatenate([window_stages(m) for m in ms]) for ms in (motions, gt_motions))
     out = {}
     for k, name in enumerate(STAGES):
         a, b = f[st == k], g[gst == k]
@@ -131,7 +134,7 @@ def diagnose(motions, gt_motions, delays, spans_s=None) -> dict:
     return {"frechet_distance": nat.frechet_distance(feats, gt), "mean_term": float(np.sum((mu1 - mu2) ** 2)),
             "groups": groups, "traces_system_clips": traces, "same_span_frechet_distance": same_span,
             "duration_s": float(np.mean([(len(m.keypoints) - 1) / m.fps for m in motions])),
-            "per_keypoint": per_keypoint, "stages": stage_split(motions, gt_motions),
+            "per_keypoint": per_keypoint, "stages": stage_split(motions, gt_motions, feats, gt),
             "delayed": {f"{d:g}": timing([delayed(m, d) for m in motions]) for d in [0.0, *delays]}}
 
 

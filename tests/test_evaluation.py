@@ -451,3 +451,5 @@ def test_naturalness_diagnosis_labels_each_window_by_the_gestures_stage():
     assert split["hold"]["share"] == pytest.approx(16 / 26) and split["hold"]["clips_share"] == pytest.approx(16 / 26)
     assert split["hold"]["frechet_distance"] == pytest.approx(0.0, abs=1e-6)
     assert split["raise"]["frechet_distance"] is None  # 3 windows: too few for a covariance
+    feats = window_features(motion)  # the features made once by the caller give the same split
+    assert diag.stage_split([motion], [motion], feats, feats) == split
