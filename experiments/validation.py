@@ -39,7 +39,7 @@ def clips_peak_speed(clips) -> float:
 def gesture_scores(motions, targets: np.ndarray, peak_limit: float | None = None) -> dict:
     """Accuracy, structure and motion quality of gestures at their targets (the evaluation's measures:
     the median acceleration RMS, the p95 peak speed, peak acceleration and free-arm excursion, the mean high-frequency
-    share, the median raise onset and hold speed). With ``peak_limit`` (m/s), each gesture's score is scaled by min(1, peak_limit / its peak
+    share, the median raise onset, hold speed and rest gap). With ``peak_limit`` (m/s), each gesture's score is scaled by min(1, peak_limit / its peak
     wrist speed) · min(1, FREE_ARM_LIMIT_M / its free arm's excursion) (module docstring)."""
     acc = [m.accuracy(t) for m, t in zip(motions, targets)]
     r = np.array([a.r_pt for a in acc])
@@ -62,6 +62,7 @@ def gesture_scores(motions, targets: np.ndarray, peak_limit: float | None = None
             "peak_wrist_accel_p95_mps2": quality["peak_wrist_accel_mps2"]["p95"],
             "free_arm_excursion_p95_m": quality["free_arm_excursion_m"]["p95"],
             "hold_speed_median_mps": quality["hold_speed_mps"]["median"],
+            "rest_gap_median_m": quality["rest_gap_m"]["median"],
             "high_frequency_power": quality["high_frequency_power"]["mean"],
             "raise_onset_median_s": quality["raise_onset_s"]["median"]}
 
