@@ -453,3 +453,28 @@ def test_naturalness_diagnosis_labels_each_window_by_the_gestures_stage():
     assert split["raise"]["frechet_distance"] is None  # 3 windows: too few for a covariance
     feats = window_features(motion)  # the features made once by the caller give the same split
     assert diag.stage_split([motion], [motion], feats, feats) == split
+
+
+def test_cluster_breakdown_splits_the_grid_by_cluster_by_hand(tmp_path):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    path = Path(__file__).parent.parent / "benchmarks" / "cluster_breakdown.py"
+    spec = importlib.util.spec_from_file_location("cluster_breakdown", path)
+    cb = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cb)
+    grid = pd.DataFrame({"r_pt": [0.6, 0.4, 0.5, 0.62], "retracted": [True, False, True, True],
+                         "rest_gap_m": [0.02, 0.12, 0.04, 0.01], "hold_speed_mps": [0.1, 0.3, 0.2, 0.02]})
+    rows = cb.breakdown(grid, np.array([0, 0, 0, 2]), 3)
+    assert [r["points"] for r in rows] == [3, 0, 1]
+    assert rows[0]["mean_r_pt"] == pytest.approx(0.5) and rows[0]["retracted_fraction"] == pytest.approx(2 / 3)
+    assert rows[0]["rest_gap_median_m"] == pytest.approx(0.04) and rows[0]["hold_speed_median_mps"] == pytest.approx(0.2)
+    assert np.isnan(rows[1]["mean_r_pt"]) and rows[2]["mean_r_pt"] == pytest.approx(0.62)
+    task = tmp_path / "Pointing-K3-Cluster2-v0"
+    task.mkdir()
+    (task / "train.json").write_text(json.dumps({"kept_iteration": 1899, "kept": {"score": 0.61}}))
+    (tmp_path / "Pointing-K8-Cluster0-v0").mkdir()  # another partition's task is not this one's
+    assert cb.kept_validations(tmp_path, 3) == {2: {"kept_iteration": 1899, "validation_score": 0.61}}
