@@ -29,13 +29,12 @@ def breakdown(grid, labels: np.ndarray, num_clusters: int) -> list[dict]:
     """Per cluster 0..num_clusters−1 of ``labels`` (one per row of the ``grid`` DataFrame): its points,
     mean r_pt, retracted fraction, median rest gap (m) and hold speed (m/s); NaN where it has none."""
     rows = []
-    for k in range(num_clusters):
+    for k in range(num_clusters):  # pandas gives NaN for an empty cluster's mean and median
         part = grid[labels == k]
-        rows.append({"cluster": k, "points": int(len(part)),
-                     "mean_r_pt": float(part["r_pt"].mean()) if len(part) else float("nan"),
-                     "retracted_fraction": float(part["retracted"].astype(bool).mean()) if len(part) else float("nan"),
-                     "rest_gap_median_m": float(part["rest_gap_m"].median()) if len(part) else float("nan"),
-                     "hold_speed_median_mps": float(part["hold_speed_mps"].median()) if len(part) else float("nan")})
+        rows.append({"cluster": k, "points": int(len(part)), "mean_r_pt": float(part["r_pt"].mean()),
+                     "retracted_fraction": float(part["retracted"].astype(bool).mean()),
+                     "rest_gap_median_m": float(part["rest_gap_m"].median()),
+                     "hold_speed_median_mps": float(part["hold_speed_mps"].median())})
     return rows
 
 
@@ -93,7 +92,6 @@ def main(argv=None) -> int:
               f"{row['retracted_fraction']:.2f}, rest gap {row['rest_gap_median_m'] * 100:.1f} cm, hold "
               f"{row['hold_speed_median_mps']:.3f} m/s{extra}")
     if args.out:
-        sys.path.insert(0, str(Path(__file__).parent))
         from common import write_json
 
         write_json(args.out, {"eval_dir": str(args.eval_dir), "system": args.system, "clusters": rows})

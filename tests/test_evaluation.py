@@ -424,14 +424,19 @@ def test_hold_speed_sees_an_arm_that_drifts_back_through_the_hold():
     assert gesture_quality(_two_wrist_motion(drift60, np.zeros((181, 3)), 60.0))["hold_speed_mps"] == pytest.approx(0.1)
 
 
-def test_naturalness_diagnosis_labels_each_window_by_the_gestures_stage():
+def _benchmark(name: str):
+    """The module of ``benchmarks/<name>.py`` (benchmarks are scripts, not a package)."""
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).parent.parent / "benchmarks" / "naturalness_diagnosis.py"
-    spec = importlib.util.spec_from_file_location("naturalness_diagnosis", path)
-    diag = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(diag)
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).parent.parent / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_naturalness_diagnosis_labels_each_window_by_the_gestures_stage():
+    diag = _benchmark("naturalness_diagnosis")
     fps = 30.0
     # up 0.6 m at 1.2 m/s (0.04 m a frame) to frame 15, held to frame 60, down to frame 75: 5 cm from the
     # start from frame 2 to 73, within 5 cm of the reach from frame 14 to 61; the 0.5 s windows (15
@@ -456,16 +461,11 @@ def test_naturalness_diagnosis_labels_each_window_by_the_gestures_stage():
 
 
 def test_cluster_breakdown_splits_the_grid_by_cluster_by_hand(tmp_path):
-    import importlib.util
     import json
-    from pathlib import Path
 
     import pandas as pd
 
-    path = Path(__file__).parent.parent / "benchmarks" / "cluster_breakdown.py"
-    spec = importlib.util.spec_from_file_location("cluster_breakdown", path)
-    cb = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cb)
+    cb = _benchmark("cluster_breakdown")
     grid = pd.DataFrame({"r_pt": [0.6, 0.4, 0.5, 0.62], "retracted": [True, False, True, True],
                          "rest_gap_m": [0.02, 0.12, 0.04, 0.01], "hold_speed_mps": [0.1, 0.3, 0.2, 0.02]})
     rows = cb.breakdown(grid, np.array([0, 0, 0, 2]), 3)
