@@ -478,3 +478,23 @@ def test_cluster_breakdown_splits_the_grid_by_cluster_by_hand(tmp_path):
     (task / "train.json").write_text(json.dumps({"kept_iteration": 1899, "kept": {"score": 0.61}}))
     (tmp_path / "Pointing-K8-Cluster0-v0").mkdir()  # another partition's task is not this one's
     assert cb.kept_validations(tmp_path, 3) == {2: {"kept_iteration": 1899, "validation_score": 0.61}}
+
+
+def test_learning_milestones_by_hand(tmp_path):
+    import json
+
+    lm = _benchmark("learning_milestones")
+    # points (r_pt ≥ 0.55) first at 99; points and retracts (≥ 0.9) first at 249, not at 199 (r_pt fell): lag 150
+    records = [{"iteration": 49, "mean_r_pt": 0.30, "retracted_fraction": 1.0},
+               {"iteration": 99, "mean_r_pt": 0.58, "retracted_fraction": 0.0},
+               {"iteration": 149, "mean_r_pt": 0.60, "retracted_fraction": 0.5},
+               {"iteration": 199, "mean_r_pt": 0.50, "retracted_fraction": 0.95},
+               {"iteration": 249, "mean_r_pt": 0.61, "retracted_fraction": 0.92}]
+    assert lm.milestones(records, 0.55, 0.9) == {"pointing": 99, "complete": 249, "lag": 150}
+    assert lm.milestones(records[:3], 0.55, 0.9) == {"pointing": 99, "complete": None, "lag": None}
+    for name, extra in (("Pointing-K8-Cluster3-v0", {}), ("Pointing-K8-Cluster4-v0", {"mirror_of": "Pointing-K8-Cluster3-v0"})):
+        (tmp_path / "seed0" / name).mkdir(parents=True)
+        (tmp_path / "seed0" / name / "train.json").write_text(json.dumps({"validations": records, **extra}))
+    (tmp_path / "seed0" / "Pointing-K8-Cluster0-v0").mkdir()  # unfinished: no train.json yet
+    assert [name for name, _ in lm.task_records(tmp_path)] == ["seed0/Pointing-K8-Cluster3-v0"]  # the twin is left out
+    assert lm.main([str(tmp_path / "seed0" / "Pointing-K8-Cluster0-v0")]) == 2  # nothing to read: one error, exit 2
