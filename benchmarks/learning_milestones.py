@@ -10,7 +10,7 @@ score alone does not show (it is read at the end).
 
     python benchmarks/learning_milestones.py RUN [RUN ...] [--points 0.55] [--retracts 0.9] [--out FILE.json]
 
-RUN is a run folder (every ``*/train.json`` under it, seeds included) or one task folder.
+RUN is a run folder (every seed's tasks of a multi-seed run), one seed folder of it, or one task folder.
 """
 
 from __future__ import annotations
@@ -33,16 +33,24 @@ def milestones(validations: list[dict], points: float, retracts: float) -> dict:
 
 
 def task_records(run: Path) -> list[tuple[str, dict]]:
-    """(name relative to ``run``, train.json) of every task folder at or under ``run`` that has
-    validation records, sorted by name; a mirrored twin (``mirror_of``: its source's records, mirrored
-    at save) is left out."""
-    docs = [run / "train.json"] if (run / "train.json").is_file() else sorted(run.rglob("train.json"))
+    """(name relative to ``run``, train.json) of every finished task folder of ``run`` (a run folder,
+    one seed folder of it, or one task folder) that has validation records, sorted by name; a mirrored
+    twin (``mirror_of``: its source's records, mirrored at save) is left out."""
+    from pointing_task.run_folder import FACTS_FILE, RunFolder
+
+    if (run / FACTS_FILE).is_file():  # one task folder
+        tasks = {run.name: run}
+    else:
+        folder = RunFolder(run)
+        seeds = folder.seed_folders() if folder.is_multi_seed() else [run]
+        tasks = {task.relative_to(run).as_posix(): task
+                 for seed in seeds for task in RunFolder(seed).task_folders().values()}
     out = []
-    for doc in docs:
-        facts = json.loads(doc.read_text())
-        if facts.get("validations") and not facts.get("mirror_of"):
-            name = doc.parent.relative_to(run).as_posix() if doc.parent != run else run.name
-            out.append((name, facts))
+    for name, task in sorted(tasks.items()):
+        if (task / FACTS_FILE).is_file():  # a task still training has no train.json yet
+            facts = json.loads((task / FACTS_FILE).read_text())
+            if facts.get("validations") and not facts.get("mirror_of"):
+                out.append((name, facts))
     return out
 
 

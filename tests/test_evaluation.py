@@ -494,7 +494,9 @@ def test_learning_milestones_by_hand(tmp_path):
     assert lm.milestones(records[:3], 0.55, 0.9) == {"pointing": 99, "complete": None, "lag": None}
     for name, extra in (("Pointing-K8-Cluster3-v0", {}), ("Pointing-K8-Cluster4-v0", {"mirror_of": "Pointing-K8-Cluster3-v0"})):
         (tmp_path / "seed0" / name).mkdir(parents=True)
+        (tmp_path / "seed0" / name / "config.yaml").write_text("task: " + name)
         (tmp_path / "seed0" / name / "train.json").write_text(json.dumps({"validations": records, **extra}))
     (tmp_path / "seed0" / "Pointing-K8-Cluster0-v0").mkdir()  # unfinished: no train.json yet
+    (tmp_path / "seed0" / "Pointing-K8-Cluster0-v0" / "config.yaml").write_text("task: Pointing-K8-Cluster0-v0")
     assert [name for name, _ in lm.task_records(tmp_path)] == ["seed0/Pointing-K8-Cluster3-v0"]  # the twin is left out
     assert lm.main([str(tmp_path / "seed0" / "Pointing-K8-Cluster0-v0")]) == 2  # nothing to read: one error, exit 2
