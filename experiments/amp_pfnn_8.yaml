@@ -5,9 +5,13 @@ name: amp_pfnn_8
 clusters: 8
 mirror_clusters: true       # session 16: the 8 clusters are 4 mirror pairs; one policy each, its twin gets it mirrored (docs/learner.md)
 iterations: 2000            # session 16: with half the policies, twice the iterations each for the same compute (recipe: 1000)
+action_std_final: 0.01      # session 26: the action noise decays from 0.1 to 0.01 over training (docs/learner.md)
 algorithm:
   amp_cfg:
     discriminator: pfnn
 env:
   free_arm_weight: 40.0     # session 21: r_G −= 40·max(0, d − the clips' farthest)² of the free wrist (docs/learner.md)
   aim_sigma_deg: 3.0        # session 21: + R_PT_MAX·exp(−(θ/3°)²) wherever r_G pays r_pt; with the free-arm limit, grid r_pt 0.609 / 0.610 / 0.620 on seeds 0–2 (docs/learner.md)
+  start_ramp_s: 0.3         # session 26: from a rest start the PD target blends from the start pose over 0.3 s (no first-step kick; docs/learner.md)
+  overaccel_weight: 0.001   # session 26: r_G −= 0.001·(wrist acceleration beyond the clips')², m/s² (docs/learner.md)
+  rest_settle_sigma_m: 0.1  # session 28: once the clip is back, pay exp(−(d/0.1 m)²); every gesture retracts, rest gap 1.5–2.1 cm (docs/learner.md)
