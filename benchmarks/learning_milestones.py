@@ -33,8 +33,8 @@ def milestones(validations: list[dict], points: float, retracts: float) -> dict:
 
 
 def task_records(run: Path) -> list[tuple[str, dict]]:
-    """(name relative to ``run``, train.json) of every finished task folder of ``run`` (a run folder,
-    one seed folder of it, or one task folder) that has validation records, sorted by name; a mirrored
+    """(name relative to ``run``, train.json) of every task folder of ``run`` (a run folder, one seed
+    folder of it, or one task folder) whose train.json has validation records, sorted by name; a mirrored
     twin (``mirror_of``: its source's records, mirrored at save) is left out."""
     from pointing_task.run_folder import FACTS_FILE, RunFolder
 
