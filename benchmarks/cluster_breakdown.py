@@ -52,6 +52,13 @@ def kept_validations(run: Path, num_clusters: int) -> dict[int, dict]:
     return out
 
 
+def cluster_count(system: str) -> int | None:
+    """The cluster count a system's name ends in (``amp_pfnn_8``, or one seed's ``amp_pfnn_8@seed1``;
+    an evaluation names each seed's grid CSV so), or None."""
+    found = re.search(r"(\d+)(@seed\d+)?$", system)
+    return int(found.group(1)) if found else None
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("eval_dir", help="a `pointing eval` output folder")
@@ -69,13 +76,10 @@ def main(argv=None) -> int:
         print(f"error: {path} does not exist (run `pointing eval --systems {args.system} --out {args.eval_dir}`)",
               file=sys.stderr)
         return 2
-    k = args.clusters
+    k = args.clusters if args.clusters is not None else cluster_count(args.system)
     if k is None:
-        found = re.search(r"(\d+)$", args.system)
-        if not found:
-            print(f"error: --clusters is needed: {args.system!r} does not end in its cluster count", file=sys.stderr)
-            return 2
-        k = int(found.group(1))
+        print(f"error: --clusters is needed: {args.system!r} does not end in its cluster count", file=sys.stderr)
+        return 2
     grid = pd.read_csv(path)
     missing = [c for c in ("x", "y", "z", *MEASURES) if c not in grid.columns]
     if missing:

@@ -478,6 +478,40 @@ def test_cluster_breakdown_splits_the_grid_by_cluster_by_hand(tmp_path):
     (task / "train.json").write_text(json.dumps({"kept_iteration": 1899, "kept": {"score": 0.61}}))
     (tmp_path / "Pointing-K8-Cluster0-v0").mkdir()  # another partition's task is not this one's
     assert cb.kept_validations(tmp_path, 3) == {2: {"kept_iteration": 1899, "validation_score": 0.61}}
+    assert [cb.cluster_count(n) for n in ("amp_pfnn_8", "amp_pfnn_8@seed1", "amp_pfnn_3@seed12", "gt_nn")] == [8, 8, 3, None]
+
+
+def test_grid_directions_bins_cells_and_shortfall_by_hand(tmp_path):
+    import pandas as pd
+
+    gd = _benchmark("grid_directions")
+    c = np.array([0.0, 0.0, 1.40])  # the grid centre
+    # azimuth 0° / 60° (left), elevation 0° / 30°, 2 m out; the last point again, farther
+    unit = lambda az, el: np.array([np.cos(np.radians(el)) * np.cos(np.radians(az)),
+                                    np.cos(np.radians(el)) * np.sin(np.radians(az)), np.sin(np.radians(el))])
+    pts = np.array([c + 2 * unit(0, 0), c + 2 * unit(60, 0), c + 2 * unit(0, 30), c + 2 * unit(60, 30), c + 3 * unit(60, 30)])
+    a_bin, e_bin, az, el = gd.direction_bins(pts, 2)
+    assert a_bin.tolist() == [0, 1, 0, 1, 1] and e_bin.tolist() == [0, 0, 1, 1, 1]
+    assert az == pytest.approx([0.0, 60.0]) and el == pytest.approx([0.0, 30.0])
+    r_pt = np.array([0.62, 0.50, 0.60, 0.58, 0.40])
+    table = gd.cell_table(a_bin, e_bin, r_pt, 2)
+    assert table == pytest.approx(np.array([[0.62, 0.50], [0.60, 0.49]]))  # rows: elevation; columns: azimuth
+    # shortfall below 0.62: 0, 0.12, 0.02, 0.04, 0.22 (total 0.40): azimuth 0° carries 0.02, 60° 0.38
+    assert gd.shortfall_by_column(a_bin, r_pt, 0.62, 2) == pytest.approx([0.05, 0.95])
+    assert gd.shortfall_by_column(a_bin, np.full(5, 0.63), 0.62, 2).tolist() == [0.0, 0.0]
+    # seeds are averaged per point; a seed on other points is refused
+    frame = lambda r, hold, p=pts: pd.DataFrame({"x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "r_pt": r, "hold_speed_mps": hold})
+    frame(r_pt, np.full(5, 0.1)).to_csv(tmp_path / "grid_s@seed0.csv", index=False)
+    frame(r_pt + 0.02, np.array([0.3, 0.3, 0.3, 0.3, 0.5])).to_csv(tmp_path / "grid_s@seed1.csv", index=False)
+    grid, n = gd.load_grid(tmp_path, "s")
+    assert n == 2 and grid["r_pt"].to_numpy() == pytest.approx(r_pt + 0.01)
+    assert grid["hold_speed_mps"].to_numpy() == pytest.approx([0.2, 0.2, 0.2, 0.2, 0.3])
+    frame(r_pt, np.full(5, 0.1)).to_csv(tmp_path / "grid_gt_nn.csv", index=False)
+    assert gd.main([str(tmp_path), "--system", "s"]) == 0
+    assert gd.main([str(tmp_path), "--system", "missing"]) == 2  # one error line, exit 2
+    frame(r_pt, np.full(5, 0.1), pts + 0.5).to_csv(tmp_path / "grid_s@seed2.csv", index=False)
+    with pytest.raises(ValueError, match="same grid points"):
+        gd.load_grid(tmp_path, "s")
 
 
 def test_learning_milestones_by_hand(tmp_path):
