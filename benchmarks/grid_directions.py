@@ -5,8 +5,7 @@ The 1000-point grid is 10 azimuths × 10 elevations × 10 radii about the grid c
 grid CSV (``grid_<system>.csv``, written by ``pointing eval``) by azimuth and elevation (equal-width
 bins over the grid's range; each cell holds one direction's radii) and prints, per cell, the mean
 r_pt of the system and of a reference system (default GT-NN), and the system's median hold speed.
-With several seeds (``grid_<system>@seed<k>.csv``), each point's values are averaged over the seeds
-first. It also prints the Spearman correlation over the points between r_pt and hold speed, and the
+For a multi-seed system that CSV holds each point's mean over the seeds (the evaluation writes it so). It also prints the Spearman correlation over the points between r_pt and hold speed, and the
 share of the system's shortfall below ``--level`` (default the paper's 0.62 for AMP-pfnn) that each
 azimuth column carries.
 
@@ -60,27 +59,18 @@ def shortfall_by_column(a_bin: np.ndarray, r_pt: np.ndarray, level: float, bins:
 
 
 def load_grid(eval_dir: Path, system: str):
-    """(DataFrame of the system's grid points with each point's values averaged over its seeds' CSVs
-    where there are any, number of CSVs averaged)."""
+    """The system's grid points (DataFrame): ``grid_<system>.csv``, which for a multi-seed system the
+    evaluation writes as each point's mean over the seeds' CSVs (``evaluation.seeds.mean_table``)."""
     import pandas as pd
 
-    seeds = sorted(eval_dir.glob(f"grid_{system}@seed*.csv"))
-    paths = seeds or [eval_dir / f"grid_{system}.csv"]
-    frames = []
-    for path in paths:
-        if not path.is_file():
-            raise FileNotFoundError(f"{path} does not exist (run `pointing eval --systems {system} --out {eval_dir}`)")
-        frame = pd.read_csv(path)
-        missing = [c for c in COLUMNS if c not in frame.columns]
-        if missing:
-            raise ValueError(f"{path} lacks the column(s) {', '.join(missing)}")
-        if frames and not np.allclose(frame[["x", "y", "z"]].to_numpy(), frames[0][["x", "y", "z"]].to_numpy()):
-            raise ValueError(f"{path} is not on the same grid points as {paths[0]}")
-        frames.append(frame[list(COLUMNS)])
-    mean = frames[0].copy()
-    for col in ("r_pt", "hold_speed_mps"):
-        mean[col] = np.mean([f[col].to_numpy(float) for f in frames], axis=0)
-    return mean, len(frames)
+    path = eval_dir / f"grid_{system}.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist (run `pointing eval --systems {system} --out {eval_dir}`)")
+    frame = pd.read_csv(path)
+    missing = [c for c in COLUMNS if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{path} lacks the column(s) {', '.join(missing)}")
+    return frame[list(COLUMNS)]
 
 
 def _print_table(title: str, table: np.ndarray, az: np.ndarray, el: np.ndarray, fmt: str) -> None:
@@ -106,8 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --bins must be ≥ 1", file=sys.stderr)
         return 2
     try:
-        grid, n_system = load_grid(eval_dir, args.system)
-        ref, n_ref = load_grid(eval_dir, args.reference)
+        grid = load_grid(eval_dir, args.system)
+        ref = load_grid(eval_dir, args.reference)
     except (FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -122,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     ok = np.isfinite(r_pt) & np.isfinite(hold)
     rho, p = spearmanr(r_pt[ok], hold[ok])
     share = shortfall_by_column(a_bin, r_pt, args.level, args.bins)
-    print(f"{args.system} ({n_system} CSV(s) averaged per point), {len(grid)} points; mean r_pt {r_pt.mean():.3f}, "
+    print(f"{args.system}, {len(grid)} points; mean r_pt {r_pt.mean():.3f}, "
           f"{args.reference} {ref['r_pt'].mean():.3f}")
     _print_table(f"mean r_pt of {args.system}", tables["r_pt"], az, el, ".3f")
     _print_table(f"mean r_pt of {args.reference}", tables[f"{args.reference}_r_pt"], az, el, ".3f")
@@ -133,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.out:
         from common import write_json
 
-        write_json(args.out, {"eval_dir": str(eval_dir), "system": args.system, "seed_csvs": n_system,
+        write_json(args.out, {"eval_dir": str(eval_dir), "system": args.system,
                               "reference": args.reference, "azimuth_deg": [None if np.isnan(a) else a for a in az.tolist()],
                               "elevation_deg": [None if np.isnan(e) else e for e in el.tolist()],
                               "tables": {k: [[None if np.isnan(v) else v for v in row] for row in t.tolist()]

@@ -499,19 +499,21 @@ def test_grid_directions_bins_cells_and_shortfall_by_hand(tmp_path):
     # shortfall below 0.62: 0, 0.12, 0.02, 0.04, 0.22 (total 0.40): azimuth 0° carries 0.02, 60° 0.38
     assert gd.shortfall_by_column(a_bin, r_pt, 0.62, 2) == pytest.approx([0.05, 0.95])
     assert gd.shortfall_by_column(a_bin, np.full(5, 0.63), 0.62, 2).tolist() == [0.0, 0.0]
-    # seeds are averaged per point; a seed on other points is refused
+    # the seeds' per-point mean, as the evaluation writes it, is what it reads; other points are refused
+    from pointing_task.evaluation.seeds import mean_table
+
     frame = lambda r, hold, p=pts: pd.DataFrame({"x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "r_pt": r, "hold_speed_mps": hold})
     frame(r_pt, np.full(5, 0.1)).to_csv(tmp_path / "grid_s@seed0.csv", index=False)
     frame(r_pt + 0.02, np.array([0.3, 0.3, 0.3, 0.3, 0.5])).to_csv(tmp_path / "grid_s@seed1.csv", index=False)
-    grid, n = gd.load_grid(tmp_path, "s")
-    assert n == 2 and grid["r_pt"].to_numpy() == pytest.approx(r_pt + 0.01)
+    mean_table([tmp_path / "grid_s@seed0.csv", tmp_path / "grid_s@seed1.csv"], tmp_path / "grid_s.csv")
+    grid = gd.load_grid(tmp_path, "s")
+    assert grid["r_pt"].to_numpy() == pytest.approx(r_pt + 0.01)
     assert grid["hold_speed_mps"].to_numpy() == pytest.approx([0.2, 0.2, 0.2, 0.2, 0.3])
     frame(r_pt, np.full(5, 0.1)).to_csv(tmp_path / "grid_gt_nn.csv", index=False)
     assert gd.main([str(tmp_path), "--system", "s"]) == 0
     assert gd.main([str(tmp_path), "--system", "missing"]) == 2  # one error line, exit 2
-    frame(r_pt, np.full(5, 0.1), pts + 0.5).to_csv(tmp_path / "grid_s@seed2.csv", index=False)
-    with pytest.raises(ValueError, match="same grid points"):
-        gd.load_grid(tmp_path, "s")
+    frame(r_pt, np.full(5, 0.1), pts + 0.5).to_csv(tmp_path / "grid_gt_nn.csv", index=False)
+    assert gd.main([str(tmp_path), "--system", "s"]) == 2  # not on the same grid points
 
 
 def test_learning_milestones_by_hand(tmp_path):
