@@ -4,7 +4,6 @@ extends: recipes/amp.yaml   # the shipped recipe: action space, rewards, PPO (do
 name: amp_pfnn_1
 clusters: 1
 iterations: 1400            # one policy for every target: more samples than a cluster's (~5.7 M; session 12)
-action_std_final: 0.01      # session 31: as amp_pfnn_8's and amp_base's: the action noise decays from 0.1 to 0.01 over training (docs/learner.md)
 algorithm:
   amp_cfg:
     discriminator: pfnn
@@ -13,7 +12,5 @@ env:
   action_rate_weight: 0.15  # session 15: 3× the recipe's, against its peak speed (1.40× the clips' fastest → 1.08×; docs/learner.md)
   free_arm_weight: 40.0     # session 22: the free-arm limit (its free wrist went 17.0 cm, p95; → 7.2 cm; docs/learner.md)
   aim_sigma_deg: 3.0        # session 22: the aim bonus, as amp_base's and the cluster variants'
-  start_ramp_s: 0.3         # session 31: as amp_pfnn_8's and amp_base's, in place of session 22's speed limit and PD-target
-  overaccel_weight: 0.001   #   low-pass: the PD target blends from the start pose over 0.3 s, r_G −= 0.001·(wrist
-                            #   acceleration beyond the clips')² (docs/learner.md)
-  target_region_fraction: 0.25  # session 31: as amp_base's: a quarter of the episodes aim at a target from the whole test region
+  overspeed_weight: 1.0     # session 22: amp_base's wrist speed limit, and a milder low-pass than its 0.5 (~5.7 Hz):
+  action_filter: 0.3        #   with the two above alone its acceleration rose to 1.72× GT-NN's; with these 1.12× (docs/learner.md)
