@@ -14,3 +14,4 @@ env:
   overspeed_weight: 1.0     # session 19: r_G −= max(0, v − the clips' fastest)² of the pointing wrist; its seeds raised at 1.5× the clips' fastest (→ 0.9×, r_pt +0.02–0.03; docs/learner.md)
   action_filter: 0.5        # session 19: a ~3.3 Hz low-pass of the PD target against the first step's kick (accel 1.6× GT-NN's → 1.2–1.3×; docs/learner.md)
   aim_sigma_deg: 3.0        # session 20: + R_PT_MAX·exp(−(θ/3°)²) wherever r_G pays r_pt; grid r_pt +0.004 / +0.011 / +0.006 on seeds 0–2 (0.591 ± 0.008), within the motion limits (docs/learner.md)
+  start_ramp_s: 0.3         # session 31: the PD target blends from the start pose over 0.3 s: no first-step kick (peak accel p95 39 → 10 m/s²), Fréchet 4.28× → 3.81× GT-NN's, r_pt 0.590 ± 0.008 over 3 seeds (0.591; docs/learner.md)
