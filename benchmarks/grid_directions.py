@@ -5,7 +5,8 @@ The 1000-point grid is 10 azimuths × 10 elevations × 10 radii about the grid c
 grid CSV (``grid_<system>.csv``, written by ``pointing eval``) by azimuth and elevation (equal-width
 bins over the grid's range; each cell holds one direction's radii) and prints, per cell, the mean
 r_pt of the system and of a reference system (default GT-NN), and the system's median hold speed.
-For a multi-seed system that CSV holds each point's mean over the seeds (the evaluation writes it so). It also prints the Spearman correlation over the points between r_pt and hold speed, and the
+For a multi-seed system that CSV holds each point's mean over the seeds (the evaluation writes it
+so). It also prints the Spearman correlation over the points between r_pt and hold speed, and the
 share of the system's shortfall below ``--level`` (default the paper's 0.62 for AMP-pfnn) that each
 azimuth column carries.
 
