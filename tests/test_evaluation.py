@@ -245,6 +245,30 @@ def test_naturalness_of_ground_truth_against_itself(shipped):
     assert other["frechet_distance"] > 0.05 and 0.5 < other["speed_profile_r"] <= 1.0
 
 
+def test_jackknife_interval_of_a_mean_is_the_t_interval():
+    from pointing_task.evaluation.statistics import jackknife_interval, seed_interval
+
+    x = np.array([1.0, 2.0, 3.0])  # leave-one-out means 2.5, 2.0, 1.5: SE² = 2/3 · 0.5 = 1/3 = s²/n
+    lo, hi = jackknife_interval(2.0, [2.5, 2.0, 1.5])
+    assert hi == pytest.approx(2.0 + 4.302653 / math.sqrt(3)) and lo == pytest.approx(2.0 - 4.302653 / math.sqrt(3))
+    assert [lo, hi] == pytest.approx(seed_interval(x))
+    assert jackknife_interval(2.0, [2.5, 2.0, 1.5], low=0.0)[0] == 0.0
+    assert jackknife_interval(0.7, [0.4]) == [0.7, 0.7]
+
+
+def test_frechet_interval_holds_its_distance(shipped):
+    """GT-NN's Fréchet distance on the test targets lies in its interval (the percentile bootstrap's,
+    biased upward by its duplicated gestures, was [0.040, 0.286] around 0.030)."""
+    from pointing_task.evaluation.naturalness import frechet_ci95
+
+    test = shipped.split("test")
+    gt = [Motion.from_clip(c) for c in test]
+    nn = load_system("gt_nn").generate(np.array([c.target for c in test]))
+    fd = naturalness(nn, gt)["frechet_distance"]
+    lo, hi = frechet_ci95(nn, gt)
+    assert 0.0 <= lo < fd < hi < 0.2
+
+
 def test_systems_generate_motions():
     targets = np.array([[2.0, -0.6, 1.5], [1.8, 1.0, 0.6]])
     for name in ("gt_nn", "ik"):

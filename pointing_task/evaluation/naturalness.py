@@ -98,19 +98,27 @@ def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sum((mu1 - mu2) ** 2) + np.trace(s1 + s2 - 2.0 * covmean))
 
 
-def frechet_ci95(motions, gt_motions, seed: int = 0, resamples: int = 200) -> list[float]:
-    """Bootstrap 95 % interval (percentile) of :func:`frechet_distance` over the system's gestures
-    (resampled with replacement; the GT windows fixed). The trace of (Σ₁Σ₂)^½ is taken as the sum of
-    the square roots of Σ₁Σ₂'s eigenvalues, which equals sqrtm's trace and is 5× faster."""
+def frechet_ci95(motions, gt_motions) -> list[float]:
+    """95 % interval of :func:`frechet_distance` over the system's gestures (the GT windows fixed): the
+    jackknife (leave one gesture out; :func:`pointing_task.evaluation.statistics.jackknife_interval`),
+    centred on the distance, the low end at 0 at least.
+
+    Not the bootstrap: a resample of n gestures with replacement holds ~0.63·n distinct ones, and a
+    Fréchet distance from fewer gestures is larger (the covariance term grows as the sample shrinks).
+    Ours, session 32, GT-NN on the 20 test targets: distance 0.030, its 200-resample percentile
+    bootstrap's median 0.087 and interval [0.040, 0.286], which did not hold the distance itself
+    (IK: 0.017 and [0.025, 0.260]). Leave-one-out estimates differ from the full one by one gesture
+    in n, and give [0, 0.069] for GT-NN.
+    """
+    from pointing_task.evaluation.statistics import jackknife_interval
+
     feats = [window_features(m) for m in motions]
-    mu2, s2 = _gaussian(np.concatenate([window_features(m) for m in gt_motions]))
-    rng = np.random.default_rng(seed)
-    values = []
-    for _ in range(resamples):
-        mu1, s1 = _gaussian(np.concatenate([feats[i] for i in rng.integers(len(feats), size=len(feats))]))
-        root = np.sqrt(np.clip(np.linalg.eigvals(s1 @ s2).real, 0.0, None)).sum()
-        values.append(float(np.sum((mu1 - mu2) ** 2) + np.trace(s1) + np.trace(s2) - 2.0 * root))
-    return [float(np.percentile(values, 2.5)), float(np.percentile(values, 97.5))]
+    gt = np.concatenate([window_features(m) for m in gt_motions])
+    estimate = frechet_distance(np.concatenate(feats), gt)
+    if len(feats) < 3:
+        return [estimate, estimate]
+    leave_one_out = [frechet_distance(np.concatenate(feats[:i] + feats[i + 1:]), gt) for i in range(len(feats))]
+    return jackknife_interval(estimate, leave_one_out, low=0.0)
 
 
 def speed_profile(motion) -> np.ndarray:

@@ -425,7 +425,9 @@ GLOSSARY = (
                         "largest second difference) and the hold speed (the median speed within 5 cm of "
                         "the wrist's farthest reach)."),
     ("95 % CI", "bootstrap percentile interval (2000 resamples, seeded) over grid points, referential trials "
-                "or gestures; for Spearman r, Fisher's z."),
+                "or gestures; for the Fréchet distance the jackknife over gestures (the distance ± t · its "
+                "leave-one-out standard error: a bootstrap's repeated gestures bias it upward); for Spearman r, "
+                "Fisher's z."),
 )
 """(term, definition) of every measure in the report."""
 

@@ -124,7 +124,7 @@ def _evaluate_system(system, tmp: Path, grid: np.ndarray, density: np.ndarray, r
         progress(f"{system.name}: referential game done")
     test_motions = system.generate(test_targets)
     nat = naturalness(test_motions, gt_motions)
-    nat["ci95"] = {"frechet_distance": frechet_ci95(test_motions, gt_motions, seed=seed)}
+    nat["ci95"] = {"frechet_distance": frechet_ci95(test_motions, gt_motions)}
     profile, gt_profile = nat.pop("mean_profile"), nat.pop("gt_mean_profile")
     for key, value in game.items():
         table[key]["ci95"] = ci95(value["per_trial"], seed=seed)

@@ -9,6 +9,8 @@
 * :func:`holm`, :func:`signed_rank` — also used by the perceptual study's analysis.
 * :func:`seed_interval` — the Student-t 95 % interval of a mean over training seeds (the seed as the
   unit: a multi-seed run's headline numbers).
+* :func:`jackknife_interval` — a 95 % interval from leave-one-out estimates, for a statistic whose
+  bootstrap is biased (the Fréchet distance: :func:`pointing_task.evaluation.naturalness.frechet_ci95`).
 """
 
 from __future__ import annotations
@@ -122,3 +124,18 @@ def seed_interval(values) -> list[float]:
         return [m, m]
     half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
     return [m - half, m + half]
+
+
+def jackknife_interval(estimate: float, leave_one_out, low: float | None = None) -> list[float]:
+    """[low, high] 95 % interval estimate ± t₀.₉₇₅,ₙ₋₁ · SE from the n leave-one-out estimates θ₍ᵢ₎
+    (Tukey's jackknife: SE² = (n − 1)/n · Σ (θ₍ᵢ₎ − θ̄)²), the low end raised to ``low`` if given (a
+    distance is ≥ 0). Centred on the estimate itself, with no bias correction. n < 2: [estimate, estimate].
+    """
+    jk = np.asarray(leave_one_out, dtype=np.float64)
+    n = len(jk)
+    if n < 2:
+        return [float(estimate), float(estimate)]
+    se = float(np.sqrt((n - 1) / n * np.sum((jk - jk.mean()) ** 2)))
+    half = float(stats.t.ppf(0.975, n - 1)) * se
+    lo = estimate - half if low is None else max(low, estimate - half)
+    return [float(lo), float(estimate + half)]
