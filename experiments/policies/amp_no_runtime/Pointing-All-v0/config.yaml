@@ -1,6 +1,7 @@
 experiment:
   name: amp_no_runtime
   clusters: 1
+  mirror_clusters: false
   num_envs: 256
   iterations: 1400
   seed: 0
@@ -16,6 +17,7 @@ experiment:
     action_rate_weight: 0.05
     random_start_fraction: 0.5
     mirror_left: true
+    start_ramp_s: 0.3
     nthread: 1
   runner:
     num_steps_per_env: 16
@@ -52,6 +54,8 @@ experiment:
     obs_normalization: true
   update_threads: 1
   lr_final_fraction: 1.0
+  action_std_final: null
+  input_noise_final: null
   validate_every: 50
   validation_targets: 64
   model: amp
@@ -97,24 +101,31 @@ train_cfg:
   run_name: amp_no_runtime
 env_cfg:
   embodiment: upper_body
-  dataset: /tmp/s13/wt/motions/synthetic
+  dataset: /work/main/motions/synthetic
   num_clusters: natural
   cluster: null
   control_hz: 30.0
   target_box_m: 0.2
+  target_region_fraction: 0.0
   phase_input: false
+  segment_phase: false
   hand_input: true
   mirror_left: true
   aim_input: true
+  disc_target_input: false
   goal_gate: none
   rest_sigma_m: 0.0
   rest_after_point: false
+  rest_after_raise: false
+  pace_by_clip: false
   rest_progress: true
+  rest_settle_sigma_m: 0.0
   rest_before_raise: false
   trim_lead_in: true
   lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
   aim_sigma_deg: 0.0
+  aim_in_hold: false
   episode_margin_s: 0.5
   random_start_fraction: 0.5
   fall_height_m: 0.6
@@ -123,6 +134,14 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.05
+  action_filter: 0.0
+  start_ramp_s: 0.3
+  overspeed_weight: 0.0
+  overaccel_weight: 0.0
+  hold_still_weight: 0.0
+  hold_sag_weight: 0.0
+  hold_fall_weight: 0.0
+  free_arm_weight: 0.0
   nthread: 1
   seed: 0
   device: cpu
