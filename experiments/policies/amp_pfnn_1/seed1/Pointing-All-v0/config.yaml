@@ -20,9 +20,10 @@ experiment:
     rest_settle_sigma_m: 0.1
     free_arm_weight: 40.0
     aim_sigma_deg: 3.0
-    overspeed_weight: 1.0
-    action_filter: 0.3
+    overspeed_weight: 0.25
+    action_filter: 0
     nthread: 1
+    start_ramp_s: 0.3
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -58,6 +59,8 @@ experiment:
     obs_normalization: true
   update_threads: 1
   lr_final_fraction: 1.0
+  action_std_final: null
+  input_noise_final: null
   validate_every: 50
   validation_targets: 64
   model: amp
@@ -110,6 +113,7 @@ env_cfg:
   target_box_m: 0.2
   target_region_fraction: 0.0
   phase_input: true
+  segment_phase: false
   hand_input: true
   mirror_left: true
   aim_input: true
@@ -118,6 +122,7 @@ env_cfg:
   rest_sigma_m: 0.25
   rest_after_point: true
   rest_after_raise: false
+  pace_by_clip: false
   rest_progress: true
   rest_settle_sigma_m: 0.1
   rest_before_raise: false
@@ -125,6 +130,7 @@ env_cfg:
   lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
   aim_sigma_deg: 3.0
+  aim_in_hold: false
   episode_margin_s: 0.5
   random_start_fraction: 0.5
   fall_height_m: 0.6
@@ -133,9 +139,13 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.15
-  action_filter: 0.3
-  overspeed_weight: 1.0
+  action_filter: 0
+  start_ramp_s: 0.3
+  overspeed_weight: 0.25
   overaccel_weight: 0.0
+  hold_still_weight: 0.0
+  hold_sag_weight: 0.0
+  hold_fall_weight: 0.0
   free_arm_weight: 40.0
   nthread: 1
   seed: 1
