@@ -744,7 +744,8 @@ def _verdict_page(pdf, folder: Path, metrics: dict, grids: dict, systems: list[s
         y -= line * len(lines) + line * 0.3
     fig.text(0.04, max(y - line, 0.015), textwrap.fill(
         "Intervals: bootstrap 95 % (percentile, 2000 resamples) over grid points, referential trials or gestures; "
-        "Spearman r: Fisher z. The paper reports means only (its referential interval is derived from them). "
+        "the Fréchet distance's: the jackknife over gestures; Spearman r: Fisher z. The paper reports means only "
+        "(its referential interval is derived from them). "
         "ik is our analytic upper bound, not a paper system. Definitions: the glossary page.", 125),
         fontsize=7.5, va="top", color="#374151")
     pdf.savefig(fig)

@@ -29,8 +29,9 @@ RULES = {
     "density": f"the Spearman r between KDE density and r_pt has the paper's sign and significance (p < {ALPHA} "
                "for both, or for neither)",
     "density_only": "each AMP variant's r lies below MoGlow's, with non-overlapping 95 % intervals (Fisher z)",
-    "proxy": "objective proxy, not the paper's measure: our 95 % bootstrap intervals of the Fréchet distance "
-             "to held-out clips (lower = closer to the clips) are ordered as the paper's MOS, without overlap",
+    "proxy": "objective proxy, not the paper's measure: our 95 % jackknife intervals (over the test gestures) of "
+             "the Fréchet distance to held-out clips (lower = closer to the clips) are ordered as the paper's MOS, "
+             "without overlap",
     "study": "the study's Wilcoxon tests over participants (Holm, α = {alpha}) order the systems as the paper's",
 }
 NAMES = {"gt_nn": "GT-NN", "amp_no_runtime": "AMP base no runtime", "amp_base": "AMP base",
