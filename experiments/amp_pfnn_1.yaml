@@ -12,5 +12,5 @@ env:
   action_rate_weight: 0.15  # session 15: 3× the recipe's, against its peak speed (1.40× the clips' fastest → 1.08×; docs/learner.md)
   free_arm_weight: 40.0     # session 22: the free-arm limit (its free wrist went 17.0 cm, p95; → 7.2 cm; docs/learner.md)
   aim_sigma_deg: 3.0        # session 22: the aim bonus, as amp_base's and the cluster variants'
-  overspeed_weight: 0.25    # session 33: a quarter of session 22's wrist speed limit, no low-pass (its 0.3 slowed the stroke),
-  start_ramp_s: 0.3         #   and the start ramp: Fréchet 4.84× → 3.90× GT-NN's, peak accel p95 42 → 10.9 m/s², r_pt 0.594 → 0.595 (3 seeds; docs/learner.md)
+  overspeed_weight: 0.25    # session 33: a quarter of session 22's wrist speed limit (at 1.0 it kept the stroke at 0.68× the clips' fastest),
+  start_ramp_s: 0.3         #   no PD-target low-pass, and the start ramp: Fréchet 4.84× → 3.90× GT-NN's, peak accel p95 42 → 10.9 m/s², r_pt 0.594 → 0.595 (3 seeds; docs/learner.md)
