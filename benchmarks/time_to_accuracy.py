@@ -63,6 +63,11 @@ def main(argv=None) -> int:
     env = make_vec_env(args.task, exp["num_envs"], seed=exp["seed"], **exp["env"])
     eval_env = make_vec_env(args.task, len(points), seed=1, **exp["env"])
     runner = OnPolicyRunner(env, copy.deepcopy(train_cfg(exp)), log_dir=None, device="cpu")
+    if exp["init_from"]:  # a warm start, as training makes it (an experiment's name: beside --run)
+        from experiments.train import init_source, warm_start
+
+        run = Path(args.run) if args.run else Path("runs") / exp["name"] / args.task
+        print(f"warm start from {warm_start(runner, init_source(exp['init_from'], run))}", file=sys.stderr)
     last: dict = {}
     use_update_threads(runner, exp["update_threads"], record=last)
 

@@ -34,6 +34,7 @@ DEFAULTS = {
     "input_noise_final": None,
     "validate_every": 0,
     "validation_targets": 64,
+    "init_from": None,
 }
 RUNNER_KEYS = {"num_steps_per_env", "save_interval"}
 MODEL_KEYS = {"class_name", "hidden_dims", "activation", "obs_normalization", "distribution_cfg"}
@@ -90,7 +91,8 @@ def experiment_model():
         "action_std_final": (pydantic.confloat(gt=0.0, le=1.0) | None, ...),
         "input_noise_final": (pydantic.confloat(ge=0.0, le=10.0) | None, ...),
         "validate_every": (pydantic.NonNegativeInt, ...),
-        "validation_targets": (pydantic.PositiveInt, ...)})
+        "validation_targets": (pydantic.PositiveInt, ...),
+        "init_from": (str | None, ...)})
 
 
 def load_amp_experiment(raw: dict, where: str) -> dict:

@@ -198,11 +198,32 @@ def train_pooled(exps: list[dict], out: str | os.PathLike, workers: int, seeds: 
     """``pointing main --train --workers W``: every (policy × seed) job of every AMP experiment in
     ``exps`` in one pool of W workers, the longest (most iterations) first, so that no worker waits
     behind one experiment's last policy (a one-policy variant alone would leave W − 1 workers idle).
-    An interrupted run of the same experiment continues from its checkpoints. The names of the
-    experiments trained; a failed job is an :class:`ExperimentError` naming each."""
+    An experiment warm-started from another of ``exps`` (``init_from: <name>``) trains in a later wave,
+    once that one's policies are in. An interrupted run of the same experiment continues from its
+    checkpoints. The names of the experiments trained; a failed job is an :class:`ExperimentError`
+    naming each."""
+    amp = [exp for exp in exps if experiment_kind(exp).model == "amp"]
+    names = {exp["name"] for exp in amp}
+    done: set[str] = set()
+    while len(done) < len(amp):  # waves: an experiment warm-started from another (init_from) after it
+        wave = [exp for exp in amp if exp["name"] not in done and init_dependency(exp, names) in done | {None}]
+        if not wave:
+            raise ExperimentError("init_from: the experiments start from each other in a cycle: "
+                                  + ", ".join(sorted(names - done)))
+        _train_wave(wave, out, workers, seeds, device)
+        done |= {exp["name"] for exp in wave}
+    return [exp["name"] for exp in amp]
+
+
+def init_dependency(exp: dict, names: set[str]) -> str | None:
+    """The experiment among ``names`` whose trained policy ``exp`` starts from (``init_from``), if any."""
+    init = exp.get("init_from")
+    return init if init in names and init != exp["name"] else None
+
+
+def _train_wave(amp: list[dict], out: str | os.PathLike, workers: int, seeds: int, device: str) -> None:
     from experiments.fanout import pending, plan_jobs, run_pooled
 
-    amp = [exp for exp in exps if experiment_kind(exp).model == "amp"]
     work = []
     for exp in amp:
         kind = experiment_kind(exp)
@@ -219,7 +240,6 @@ def train_pooled(exps: list[dict], out: str | os.PathLike, workers: int, seeds: 
               f"local worker(s)", file=sys.stderr, flush=True)
         _, failures = run_pooled(work, workers, device=device)
         _raise_failures("", failures, len(work))
-    return [exp["name"] for exp in amp]
 
 
 def _train_or_load_seeds(exp: dict, out: str | os.PathLike, train: bool, workers: int, seeds: int) -> tuple[Path, bool]:

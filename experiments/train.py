@@ -29,6 +29,7 @@ import yaml
 from experiments.amp_config import (apply_noise_schedules, learning_rate_at, mirror_twins, task_ids,
                                    trained_task_ids, train_cfg)
 from experiments.errors import ExperimentError, git_commit
+from experiments.schema import NAME_PATTERN
 from experiments.validation import PolicyValidator
 from pointing_task.run_folder import POLICY_FILE, RunFolder  # the one rule for what is evaluated
 
@@ -227,6 +228,60 @@ def _resume(runner, run: Path, device: str = "cpu") -> _Progress:
     return progress
 
 
+def init_source(value: str, run: Path) -> Path:
+    """Where ``init_from`` points for the policy trained into ``run``: an existing checkpoint or run
+    folder as given, or an experiment's name: that experiment's one trained policy beside this one, of
+    the same seed (``<out>/<value>/<task>``, or ``<out>/<value>/seed<k>/<task>`` when ``run`` is in a
+    seed folder: experiments/fanout.py's layout)."""
+    import re
+
+    path = Path(value)
+    if path.exists():
+        return path
+    if not re.fullmatch(NAME_PATTERN, value) or "/" in value:
+        raise ExperimentError(f"init_from {value}: no such checkpoint or run folder")
+    seed_root = run.parent
+    seeded = re.fullmatch(r"seed\d+", seed_root.name) is not None
+    base = seed_root.parent.parent / value / seed_root.name if seeded else seed_root.parent / value
+    tasks = sorted(d for d in base.iterdir() if (d / "train.json").is_file()) if base.is_dir() else []
+    if len(tasks) != 1:
+        out = base.parent.parent if seeded else base.parent
+        raise ExperimentError(f"init_from {value}: needs that experiment's one finished policy in {base} "
+                              f"(found {len(tasks)}); train it first: pointing train experiments/{value}.yaml "
+                              f"--out {out}" + (" --seeds N" if seeded else ""))
+    return tasks[0]
+
+
+def warm_start(runner, source: str | Path, device: str = "cpu") -> Path:
+    """Start ``runner``'s networks from a trained policy (``init_from``): its actor, critic (with their
+    observation normalisers), discriminator and AMP normaliser, not its optimisers or iteration count.
+    ``source`` is a ``model_*.pt`` checkpoint, or a policy's run folder: then the checkpoint at (or
+    first after) its kept iteration, with the kept actor of its ``policy.pt``. Returns the checkpoint."""
+    from pointing_task.evaluation.policy import model_checkpoints
+
+    source = Path(source)
+    if source.is_dir():
+        ckpts = model_checkpoints(source)
+        if not ckpts:
+            raise ExperimentError(f"init_from {source}: no model_*.pt checkpoint in the folder")
+        policy = source / POLICY_FILE
+        kept = torch.load(policy, weights_only=False)["iter"] if policy.exists() else None
+        after = [c for c in ckpts if kept is not None and int(c.stem.split("_")[1]) >= kept]
+        ckpt = after[0] if after else ckpts[-1]
+    elif source.is_file():
+        ckpt, policy = source, None
+    else:
+        raise ExperimentError(f"init_from {source}: no such checkpoint or run folder")
+    try:
+        runner.load(str(ckpt), load_cfg={"actor": True, "critic": True, "discriminator": True}, map_location=device)
+        if policy is not None and policy.exists():
+            runner.alg.get_policy().load_state_dict(torch.load(policy, weights_only=False,
+                                                               map_location=device)["actor_state_dict"])
+    except (RuntimeError, KeyError) as e:  # another observation layout or network shape
+        raise ExperimentError(f"init_from {ckpt}: does not fit this experiment's networks ({e})") from None
+    return ckpt
+
+
 def _write_actor(path: Path, actor_state: dict, iteration: int) -> None:
     """A ``policy.pt``: the actor's state dict and its iteration, written atomically."""
     from motions.clip import atomic_write_bytes
@@ -284,6 +339,7 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
                                                      "env_cfg": env.cfg.__dict__}, sort_keys=False))
     runner = _training_runner_class()(env, copy.deepcopy(cfg), log_dir=str(run), device=device)
     progress = _resume(runner, run, device) if resume else _Progress()
+    init = warm_start(runner, init_source(exp["init_from"], run), device) if not resume and exp["init_from"] else None
     runner.progress = progress.state
     first = runner.current_learning_iteration + 1 if resume else 0
     total = exp["iterations"] - first
@@ -353,6 +409,9 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
              "samples": iterations * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": commit,
              "kept_iteration": progress.kept.get("iteration", runner.current_learning_iteration),
              "kept": progress.kept, "validations": progress.validations}
+    if exp["init_from"]:  # the checkpoint it started from (a resumed run: as its first process recorded)
+        earlier = json.loads((run / "train.json").read_text()).get("init_checkpoint") if (run / "train.json").exists() else None
+        facts["init_checkpoint"] = str(init) if init is not None else earlier
     (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
     write_twins(exp, task_id, run)
     return facts

@@ -217,8 +217,9 @@ class AMPPPO(PPO):
         iteration = super().load(loaded_dict, load_cfg, strict)
         if load_cfg is None or load_cfg.get("discriminator", True):
             self.discriminator.load_state_dict(loaded_dict["discriminator_state_dict"], strict=strict)
-            self.disc_optimizer.load_state_dict(loaded_dict["discriminator_optimizer_state_dict"])
             self.amp_normalizer.load_state_dict(loaded_dict["amp_normalizer_state_dict"], strict=strict)
+            if load_cfg is None or load_cfg.get("optimizer"):  # as PPO's own optimiser (a warm start: fresh)
+                self.disc_optimizer.load_state_dict(loaded_dict["discriminator_optimizer_state_dict"])
         return iteration
 
 

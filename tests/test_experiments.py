@@ -415,3 +415,64 @@ def test_action_noise_decays_linearly_to_its_final_sigma(tmp_path):
     path.write_text("name: noise\naction_std_final: 0.05\n")
     with pytest.raises(ExperimentError, match="learn_std: false"):
         load_experiment(path)
+
+
+def test_a_warm_start_begins_from_the_source_policy(smoke_runs, tmp_path):
+    """``init_from`` a run folder: the new policy starts from its kept actor, the critic and the
+    discriminator of the checkpoint at (or after) the kept iteration; train.json names that checkpoint."""
+    source = smoke_runs["first"] / "Pointing-All-v0"
+    kept = json.loads((source / "train.json").read_text())["kept_iteration"]
+    expected = min((p for p in source.glob("model_*.pt") if int(p.stem.split("_")[1]) >= kept),
+                   key=lambda p: int(p.stem.split("_")[1]))
+    frozen = ["--set", "algorithm.learning_rate=1.0e-30", "--set", "algorithm.amp_cfg.learning_rate=1.0e-30"]
+    frozen += ["--set", "seed=5", "--set", "iterations=1", "--set", "validate_every=0"]  # not the source's seed
+    for out, init in ((tmp_path, ["--set", f"init_from={source}"]), (tmp_path / "fresh", [])):
+        r = subprocess.run(smoke_runs["cmd"][:-1] + [str(out), *init, *frozen], capture_output=True, text=True,
+                           timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+    run = tmp_path / "smoke" / "Pointing-All-v0"
+    assert json.loads((run / "train.json").read_text())["init_checkpoint"] == str(expected)
+    start, ckpt = torch.load(run / "model_0.pt", weights_only=False), torch.load(expected, weights_only=False)
+    actor = torch.load(source / "policy.pt", weights_only=False)["actor_state_dict"]
+
+    def same(a: dict, b: dict) -> bool:  # the networks' weights (the normalisers go on learning)
+        keys = [k for k in a if "normalizer" not in k]
+        return bool(keys) and all(torch.allclose(a[k], b[k], atol=1e-6) for k in keys)
+
+    assert same(start["actor_state_dict"], actor) and same(start["critic_state_dict"], ckpt["critic_state_dict"])
+    assert same(start["discriminator_state_dict"], ckpt["discriminator_state_dict"])
+    fresh = torch.load(tmp_path / "fresh" / "smoke" / "Pointing-All-v0" / "model_0.pt", weights_only=False)
+    assert not same(start["actor_state_dict"], fresh["actor_state_dict"])  # without init_from: its own start
+    # a network that does not fit is one clear error
+    r = subprocess.run(smoke_runs["cmd"][:-1] + [str(tmp_path / "bad"), "--set", f"init_from={source}",
+                       "--set", "actor.hidden_dims=[16]"], capture_output=True, text=True, timeout=600)
+    assert r.returncode != 0 and "does not fit" in r.stderr, r.stderr[-2000:]
+
+
+def test_init_from_an_experiment_name_is_its_policy_of_the_same_seed(tmp_path):
+    from experiments.train import init_source
+
+    for layout in ("", "seed1/"):
+        src = tmp_path / "amp_pfnn_1" / layout / "Pointing-All-v0"
+        src.mkdir(parents=True)
+        (src / "train.json").write_text("{}")
+        run = tmp_path / "amp_pfnn_8" / layout / "Pointing-K8-Cluster1-v0"
+        assert init_source("amp_pfnn_1", run) == src
+    with pytest.raises(ExperimentError, match="train it first"):
+        init_source("amp_pfnn_1", tmp_path / "amp_pfnn_8" / "seed2" / "Pointing-K8-Cluster1-v0")
+    with pytest.raises(ExperimentError, match="no such checkpoint"):
+        init_source(str(tmp_path / "nowhere" / "model_5.pt"), tmp_path / "x" / "T")
+
+
+def test_main_trains_an_experiment_after_the_one_it_starts_from(monkeypatch, tmp_path):
+    import experiments.kinds as kinds
+
+    waves = []
+    monkeypatch.setattr(kinds, "_train_wave", lambda exps, *a: waves.append(sorted(e["name"] for e in exps)))
+    exps = [{"name": "k8", "init_from": "p1", "model": "amp"}, {"name": "p1", "init_from": None, "model": "amp"},
+            {"name": "base", "init_from": "/some/run", "model": "amp"}]
+    assert kinds.train_pooled(exps, tmp_path, workers=2) == ["k8", "p1", "base"]
+    assert waves == [["base", "p1"], ["k8"]]
+    exps[1]["init_from"] = "k8"
+    with pytest.raises(ExperimentError, match="cycle"):
+        kinds.train_pooled(exps, tmp_path, workers=2)
