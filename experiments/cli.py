@@ -335,7 +335,7 @@ def cmd_ship(args: argparse.Namespace) -> None:
 
 def cmd_main(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
-    from experiments.kinds import experiment_path, train_or_load, train_pooled
+    from experiments.kinds import experiment_path, train_or_load, train_pooled, with_init_sources
     from pointing_task.evaluation.report import build_report
     from pointing_task.evaluation.run import evaluate, print_progress
 
@@ -343,6 +343,9 @@ def cmd_main(args: argparse.Namespace) -> None:
         raise CommandError(f"--workers and --seeds must be at least 1, got {args.workers} and {args.seeds}")
     runs = {}
     exps = [load_experiment(experiment_path(given)) for given in args.experiments]  # names or YAML paths
+    helpers: list[str] = []
+    if args.train:  # what a variant starts from (init_from) trains first, into out; it is not evaluated
+        exps, helpers = with_init_sources(exps)
     # --train with several workers: all experiments' AMP policies in one pool (no idle worker between them)
     pooled = set(train_pooled(exps, args.out, args.workers, args.seeds)) if args.train and args.workers > 1 else set()
     for exp in exps:
@@ -352,8 +355,10 @@ def cmd_main(args: argparse.Namespace) -> None:
             folder, trained = Path(args.out) / exp["name"], True
         else:
             folder, trained = train_or_load(exp, args.out, train=args.train, workers=args.workers, seeds=args.seeds)
-        print(f"{exp['name']}: {'trained into' if trained else 'loaded'} {folder}", flush=True)
-        runs[exp["name"]] = folder
+        print(f"{exp['name']}: {'trained into' if trained else 'loaded'} {folder}"
+              + (" (the start of a variant: not evaluated)" if exp["name"] in helpers else ""), flush=True)
+        if exp["name"] not in helpers:
+            runs[exp["name"]] = folder
     systems = ["gt_nn", "ik", *runs]
     out = Path(args.out)
     evaluate(systems, out / "eval", seed=args.seed, system_options={n: {"run": str(r)} for n, r in runs.items()},

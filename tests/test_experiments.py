@@ -476,3 +476,17 @@ def test_main_trains_an_experiment_after_the_one_it_starts_from(monkeypatch, tmp
     exps[1]["init_from"] = "k8"
     with pytest.raises(ExperimentError, match="cycle"):
         kinds.train_pooled(exps, tmp_path, workers=2)
+
+
+def test_main_train_adds_what_a_variant_starts_from_before_it():
+    from experiments.kinds import with_init_sources
+
+    k8 = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_pfnn_8.yaml")
+    base = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_base.yaml")
+    k8["init_from"] = "amp_pfnn_init"
+    exps, added = with_init_sources([base, k8])
+    assert added == ["amp_pfnn_init"] and [e["name"] for e in exps] == ["amp_pfnn_init", "amp_base", "amp_pfnn_8"]
+    assert exps[0]["env"]["overspeed_weight"] == 0.0 and exps[0]["clusters"] == 1
+    assert with_init_sources([base]) == ([base], [])  # nothing to add; a path is not an experiment name
+    k8["init_from"] = "/runs/x/Pointing-All-v0"
+    assert with_init_sources([k8]) == ([k8], [])
