@@ -345,7 +345,7 @@ def cmd_main(args: argparse.Namespace) -> None:
     exps = [load_experiment(experiment_path(given)) for given in args.experiments]  # names or YAML paths
     helpers: list[str] = []
     if args.train:  # what a variant starts from (init_from) trains first, into out; it is not evaluated
-        exps, helpers = with_init_sources(exps)
+        exps, helpers = with_init_sources(exps, load_experiment)
     # --train with several workers: all experiments' AMP policies in one pool (no idle worker between them)
     pooled = set(train_pooled(exps, args.out, args.workers, args.seeds)) if args.train and args.workers > 1 else set()
     for exp in exps:

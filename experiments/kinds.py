@@ -215,12 +215,11 @@ def train_pooled(exps: list[dict], out: str | os.PathLike, workers: int, seeds: 
     return [exp["name"] for exp in amp]
 
 
-def with_init_sources(exps: list[dict]) -> tuple[list[dict], list[str]]:
+def with_init_sources(exps: list[dict], load) -> tuple[list[dict], list[str]]:
     """``exps`` with, before them, every experiment of ``experiments/`` that one of them starts from
-    (``init_from: <name>``) and that is not among them, recursively; (all of them, the added names).
-    ``pointing main --train`` trains the added ones (in ``out``) and evaluates only the given ones."""
-    from experiments.config import load_experiment
-
+    (``init_from: <name>``) and that is not among them, recursively, each read by ``load(path)``
+    (``experiments.config.load_experiment``, which imports this module); (all of them, the added
+    names). ``pointing main --train`` trains the added ones (in ``out``) and evaluates only the given ones."""
     known = discover_experiments()
     out, added = list(exps), []
     names = {exp["name"] for exp in out}
@@ -228,7 +227,7 @@ def with_init_sources(exps: list[dict]) -> tuple[list[dict], list[str]]:
     while todo:
         init = todo.pop().get("init_from")
         if init in known and init not in names:
-            source = load_experiment(known[init])
+            source = load(known[init])
             out.insert(0, source)
             added.insert(0, init)
             names.add(init)

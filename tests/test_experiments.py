@@ -484,9 +484,9 @@ def test_main_train_adds_what_a_variant_starts_from_before_it():
     k8 = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_pfnn_8.yaml")
     base = load_experiment(Path(__file__).parent.parent / "experiments" / "amp_base.yaml")
     k8["init_from"] = "amp_pfnn_init"
-    exps, added = with_init_sources([base, k8])
+    exps, added = with_init_sources([base, k8], load_experiment)
     assert added == ["amp_pfnn_init"] and [e["name"] for e in exps] == ["amp_pfnn_init", "amp_base", "amp_pfnn_8"]
     assert exps[0]["env"]["overspeed_weight"] == 0.0 and exps[0]["clusters"] == 1
-    assert with_init_sources([base]) == ([base], [])  # nothing to add; a path is not an experiment name
+    assert with_init_sources([base], load_experiment) == ([base], [])  # nothing to add; a path is not an experiment name
     k8["init_from"] = "/runs/x/Pointing-All-v0"
-    assert with_init_sources([k8]) == ([k8], [])
+    assert with_init_sources([k8], load_experiment) == ([k8], [])
