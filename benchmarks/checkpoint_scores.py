@@ -42,7 +42,8 @@ def main(argv=None) -> int:
     from motions.dataset import load_dataset
     from pointing_task.clusters import nearest_cluster
     from pointing_task.evaluation.accuracy import cylinder_ranges, sample_cylinder, spherical_grid
-    from pointing_task.evaluation.policy import load_actor, model_checkpoints, rollout_motions, task_env
+    from pointing_task.evaluation.policy import (checkpoint_iteration, load_actor, model_checkpoints, rollout_motions,
+                                                 task_env)
     from pointing_task.registry import make_env_cfg
 
     torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))
@@ -51,7 +52,7 @@ def main(argv=None) -> int:
         sys.exit(f"{run}: not a task folder of a `pointing train` run (no config.yaml)")
     config = yaml.safe_load((run / "config.yaml").read_text())
     cfg = make_env_cfg(config["task"])
-    checkpoints = [c for c in model_checkpoints(run) if int(c.stem.split("_")[1]) >= args.first]
+    checkpoints = [c for c in model_checkpoints(run) if checkpoint_iteration(c) >= args.first]
     if not checkpoints:
         sys.exit(f"{run}: no model_<it>.pt checkpoint from iteration {args.first} on")
     train = load_dataset(cfg.dataset).split("train")
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
     envs = {name: task_env(run, len(t)) for name, t in sets.items()}
     rows = []
     for ck in checkpoints:
-        row = {"checkpoint": int(ck.stem.split("_")[1])}
+        row = {"checkpoint": checkpoint_iteration(ck)}
         for name, t in sets.items():
             s = gesture_scores(rollout_motions(load_actor(run, envs[name], ck), envs[name], t), t, peak)
             row.update({f"{name}_score": s["score"], f"{name}_r_pt": s["mean_r_pt"],

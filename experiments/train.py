@@ -201,6 +201,7 @@ class _Progress:
         self.kept: dict = dict(state.get("kept", {}))
         self.kept_actor: dict | None = state.get("kept_actor")
         self.earlier_seconds: float = float(state.get("seconds", 0.0))
+        self.init_checkpoint: str | None = state.get("init_checkpoint")  # init_from's, kept across a resume
         self.started = time.perf_counter()
 
     def seconds(self) -> float:
@@ -208,7 +209,7 @@ class _Progress:
 
     def state(self) -> dict:
         return {"validations": self.validations, "kept": self.kept, "kept_actor": self.kept_actor,
-                "seconds": self.seconds()}
+                "seconds": self.seconds(), "init_checkpoint": self.init_checkpoint}
 
 
 def _resume(runner, run: Path, device: str = "cpu") -> _Progress:
@@ -238,7 +239,7 @@ def init_source(value: str, run: Path) -> Path:
     path = Path(value)
     if path.exists():
         return path
-    if not re.fullmatch(NAME_PATTERN, value) or "/" in value:
+    if not re.fullmatch(NAME_PATTERN, value):  # a name has no "/"
         raise ExperimentError(f"init_from {value}: no such checkpoint or run folder")
     seed_root = run.parent
     seeded = re.fullmatch(r"seed\d+", seed_root.name) is not None
@@ -257,26 +258,26 @@ def warm_start(runner, source: str | Path, device: str = "cpu") -> Path:
     observation normalisers), discriminator and AMP normaliser, not its optimisers or iteration count.
     ``source`` is a ``model_*.pt`` checkpoint, or a policy's run folder: then the checkpoint at (or
     first after) its kept iteration, with the kept actor of its ``policy.pt``. Returns the checkpoint."""
-    from pointing_task.evaluation.policy import model_checkpoints
+    from pointing_task.evaluation.policy import checkpoint_iteration, model_checkpoints
 
     source = Path(source)
+    kept = None  # the kept policy.pt of a run folder: {"actor_state_dict", "iter", ...}
     if source.is_dir():
         ckpts = model_checkpoints(source)
         if not ckpts:
             raise ExperimentError(f"init_from {source}: no model_*.pt checkpoint in the folder")
         policy = source / POLICY_FILE
-        kept = torch.load(policy, weights_only=False)["iter"] if policy.exists() else None
-        after = [c for c in ckpts if kept is not None and int(c.stem.split("_")[1]) >= kept]
+        kept = torch.load(policy, weights_only=False, map_location=device) if policy.exists() else None
+        after = [c for c in ckpts if kept is not None and checkpoint_iteration(c) >= kept["iter"]]
         ckpt = after[0] if after else ckpts[-1]
     elif source.is_file():
-        ckpt, policy = source, None
+        ckpt = source
     else:
         raise ExperimentError(f"init_from {source}: no such checkpoint or run folder")
     try:
         runner.load(str(ckpt), load_cfg={"actor": True, "critic": True, "discriminator": True}, map_location=device)
-        if policy is not None and policy.exists():
-            runner.alg.get_policy().load_state_dict(torch.load(policy, weights_only=False,
-                                                               map_location=device)["actor_state_dict"])
+        if kept is not None:
+            runner.alg.get_policy().load_state_dict(kept["actor_state_dict"])
     except (RuntimeError, KeyError) as e:  # another observation layout or network shape
         raise ExperimentError(f"init_from {ckpt}: does not fit this experiment's networks ({e})") from None
     return ckpt
@@ -294,10 +295,10 @@ def _write_actor(path: Path, actor_state: dict, iteration: int) -> None:
 
 def iterations_done(run: Path) -> int:
     """Iterations a task folder has trained (its newest checkpoint's plus one; 0 without one)."""
-    from pointing_task.evaluation.policy import model_checkpoints
+    from pointing_task.evaluation.policy import checkpoint_iteration, model_checkpoints
 
     ckpts = model_checkpoints(run)
-    return int(ckpts[-1].stem.split("_")[1]) + 1 if ckpts else 0
+    return checkpoint_iteration(ckpts[-1]) + 1 if ckpts else 0
 
 
 def _quiet(verbose: bool):
@@ -339,7 +340,8 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
                                                      "env_cfg": env.cfg.__dict__}, sort_keys=False))
     runner = _training_runner_class()(env, copy.deepcopy(cfg), log_dir=str(run), device=device)
     progress = _resume(runner, run, device) if resume else _Progress()
-    init = warm_start(runner, init_source(exp["init_from"], run), device) if not resume and exp["init_from"] else None
+    if not resume and exp["init_from"]:
+        progress.init_checkpoint = str(warm_start(runner, init_source(exp["init_from"], run), device))
     runner.progress = progress.state
     first = runner.current_learning_iteration + 1 if resume else 0
     total = exp["iterations"] - first
@@ -409,9 +411,8 @@ def _train_task(exp: dict, task_id: str, run: Path, resume: bool, show_bar: bool
              "samples": iterations * exp["num_envs"] * exp["runner"]["num_steps_per_env"], "commit": commit,
              "kept_iteration": progress.kept.get("iteration", runner.current_learning_iteration),
              "kept": progress.kept, "validations": progress.validations}
-    if exp["init_from"]:  # the checkpoint it started from (a resumed run: as its first process recorded)
-        earlier = json.loads((run / "train.json").read_text()).get("init_checkpoint") if (run / "train.json").exists() else None
-        facts["init_checkpoint"] = str(init) if init is not None else earlier
+    if exp["init_from"]:  # the checkpoint it started from (a resumed run: from the checkpoints' state)
+        facts["init_checkpoint"] = progress.init_checkpoint
     (run / "train.json").write_text(json.dumps(facts, indent=1) + "\n")
     write_twins(exp, task_id, run)
     return facts

@@ -75,9 +75,14 @@ def rollout_motions(policy, env, targets: np.ndarray, hand: str | None = None,
                    _full_body_qpos(env, held(qpos, i))) for i in range(env.num_envs)]
 
 
+def checkpoint_iteration(path: str | Path) -> int:
+    """The iteration of a ``model_<it>.pt`` checkpoint, from its name."""
+    return int(Path(path).stem.split("_")[1])
+
+
 def model_checkpoints(run: str | Path) -> list[Path]:
     """The ``model_<it>.pt`` checkpoints of a training folder, oldest iteration first."""
-    return sorted(Path(run).glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    return sorted(Path(run).glob("model_*.pt"), key=checkpoint_iteration)
 
 
 def policy_checkpoint(run: str | Path) -> Path:
