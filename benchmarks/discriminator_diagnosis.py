@@ -84,12 +84,12 @@ def train_discriminator(cfg, policy, expert, keep: np.ndarray, steps: int, seed:
     from rsl_amp import discriminator_loss, make_discriminator
 
     torch.manual_seed(seed)
-    cols = torch.from_numpy(np.r_[keep, keep + cfg.amp_dim])
+    cols = torch.from_numpy(np.concatenate([keep + j * cfg.amp_dim for j in range(cfg.amp_steps)]))
     (px, pp), (ex, ep) = policy, expert
     px, ex = px[:, cols], ex[:, cols]
     cfg = dataclasses.replace(cfg, amp_dim=len(keep))
     disc = make_discriminator(cfg)
-    norm = EmpiricalNormalization(2 * len(keep))
+    norm = EmpiricalNormalization(cfg.amp_steps * len(keep))
     optimizer = torch.optim.Adam(disc.parameters(), lr=cfg.learning_rate)
     n = len(px)
     split = int(0.8 * n)
@@ -130,7 +130,8 @@ def main(argv=None) -> int:
     policy, expert, env, config = collect(Path(args.run), args.envs, args.steps, args.seed)
     names = amp_feature_names(env.library.joint_names, env.library.key_names)
     features = feature_table(policy[0], expert[0], names)
-    cfg = AMPConfig.from_dict({**config["train_cfg"]["algorithm"].get("amp_cfg", {}), "amp_dim": env.amp_dim})
+    cfg = AMPConfig.from_dict({**config["train_cfg"]["algorithm"].get("amp_cfg", {}), "amp_dim": env.amp_dim,
+                                "amp_steps": env.amp_steps})
     every = np.arange(len(names))
     group = lambda test: np.array([i for i, n in enumerate(names) if not test(n)])  # noqa: E731
     variants = {

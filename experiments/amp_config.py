@@ -72,7 +72,7 @@ def experiment_model():
 
     ppo = {n: (p.annotation, p.default) for n, p in inspect.signature(PPO.__init__).parameters.items()
            if n in _ppo_keys() and p.annotation is not inspect.Parameter.empty}
-    amp = strict_model("amp_cfg", dataclass_fields(AMPConfig, skip=("amp_dim",)))
+    amp = strict_model("amp_cfg", dataclass_fields(AMPConfig, skip=("amp_dim", "amp_steps")))
     algorithm = strict_model("algorithm", {**ppo, "class_name": (str, ...), "amp_cfg": (amp, ...)})
     model = strict_model("model", {"class_name": (str, ...), "hidden_dims": (list[pydantic.PositiveInt], ...),
                                      "activation": (str, "elu"), "obs_normalization": (bool, True),

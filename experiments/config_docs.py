@@ -127,7 +127,7 @@ def config_reference() -> str:
         "",
         "## AMP (`algorithm.amp_cfg:`, `rsl_amp.AMPConfig`)",
         "",
-        dataclass_table(AMPConfig, recipe.get("algorithm", {}).get("amp_cfg", {}), skip=("amp_dim",)),
+        dataclass_table(AMPConfig, recipe.get("algorithm", {}).get("amp_cfg", {}), skip=("amp_dim", "amp_steps")),
         "",
         "## MoGlow experiment (`experiments/moglow_config.py`, `model: moglow`)",
         "",

@@ -119,6 +119,14 @@ class PointingEnvCfg:
     turned the forearm only 0.4° per degree of target azimuth across its cluster where amp_base,
     whose clips spread evenly, turns 0.9°. Tried, not adopted: K8-1 0.527 on its grid points in 8 min
     (0.530 without), K8-3 0.583 (0.594), the forearm as unturned (docs/learner.md). Off by default."""
+    amp_steps: int = 2
+    """Frames one control step apart in each sample the discriminator sees: [φ(s_t−K+2), …, φ(s_t),
+    φ(s_t+1)]. 2 is the pair of AMP (Peng et al. 2021) and IsaacGymEnvs; ASE, CALM, PHC and MimicKit
+    use 10. A pair shows one step's velocity, so a hold that sinks 3 mm a frame or a stroke with the
+    wrong speed profile looks like the clips in every pair; a window of K frames shows the drift
+    and the profile (ours, session 35). At a reset the earlier frames come from the clip before the
+    start time (clamped at its first frame), and the expert windows are drawn the same way, so
+    neither set has a tell the other lacks."""
     goal_gate: str = "none"
     """``"none"``: r_G at every step (the paper); ``"hold"``: only while the reference clip holds its
     point; ``"ramp"``: ramped in over the raise, paid in the hold, 0 after; ``"latch"``: as ramp, and
@@ -323,6 +331,8 @@ class PointingEnvCfg:
             bad("target_box_m", "must be in [0, 1] metres")
         if not 0.0 <= self.target_region_fraction <= 1.0:
             bad("target_region_fraction", "must be in [0, 1]")
+        if not isinstance(self.amp_steps, int) or not 2 <= self.amp_steps <= 64:
+            bad("amp_steps", "must be an integer in [2, 64]")
         if self.goal_gate not in GOAL_GATES:
             bad("goal_gate", f"must be one of {GOAL_GATES}")
         if not (0.0 <= self.rest_sigma_m <= 1.0):

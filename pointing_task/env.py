@@ -8,7 +8,8 @@ hold); the style reward r_I comes from the discriminator in the algorithm, which
 
 Observation groups (a ``TensorDict``): ``policy`` and ``critic`` (see :mod:`pointing_task.observations`)
 and ``amp`` (φ(s_t), :func:`motions.features.amp_frame_features`). ``extras`` of :meth:`step` holds
-``time_outs``, ``amp_obs`` = [φ(s_t), φ(s_t+1)] taken before any reset, ``amp_phase`` (phase of s_t)
+``time_outs``, ``amp_obs`` = [φ(s_t), φ(s_t+1)] taken before any reset (``amp_steps`` > 2: the
+window φ(s_t−K+2) … φ(s_t+1)), ``amp_phase`` (phase of s_t)
 and ``log``. MuJoCo steps all environments in one call on its own threads; the policy's humanoid
 state comes from sensors computed in that call, and the per-env bookkeeping runs in the compiled
 loops of :mod:`pointing_task.kernels`: no Python loop over environments.
@@ -310,7 +311,9 @@ class PointingVecEnv(VecEnv):
         self._amp_width = amp_feature_size(len(names), len(self._key_sites))
         self.amp_dim = self._amp_width + (3 if cfg.disc_target_input else 0)
         """F, the size of φ(s) (with ``disc_target_input``, the world target appended); the
-        discriminator sees pairs of 2F."""
+        discriminator sees windows of ``amp_steps`` · F."""
+        self.amp_steps = int(cfg.amp_steps)
+        """K, the frames of each discriminator sample (``PointingEnvCfg.amp_steps``; 2: pairs)."""
         if cfg.mirror_left:  # left-hand episodes are shown to the policy as their mirror (pointing_task.symmetry)
             perm, sign = observation_mirror(layout, bodies, names, m, extra=len(CRITIC_EXTRA))
             self._obs_mirror = perm, sign.astype(np.float32)  # the observations' dtype, once
@@ -348,6 +351,8 @@ class PointingVecEnv(VecEnv):
         self._overaccel = np.zeros(n)
         self._free_excess = np.zeros(n)
         self._amp = np.zeros((n, self._amp_width), dtype=np.float32)  # the kernel's φ(s), no target
+        # φ of the K − 2 states before s_t, oldest first (amp_steps > 2): filled from the clip at a reset
+        self._amp_hist = np.zeros((n, self.amp_steps - 2, self._amp_width), dtype=np.float32)
         self._all_rows = np.arange(n)
         self._phase_buf = np.zeros(n, dtype=np.float32)  # phase of the last observation (s_t of the next step)
         self._out = {k: np.zeros(n, dtype=np.float64) for k in ("goal", "angle_deg")}
@@ -490,6 +495,10 @@ class PointingVecEnv(VecEnv):
         self._clip_end[ids] = np.minimum(self._limit[ids], np.maximum(1, np.ceil(
             (lib.clip_duration[clip_ids] - times) / self.step_dt - 1e-9)).astype(np.int64))
         self._amp_features(ids, self._amp)
+        if self.amp_steps > 2:  # the states before the start are the clip's (its first frame before it)
+            h = self.amp_steps - 2
+            self._amp_hist[ids] = lib.window_features(clip_ids, times - self.step_dt, self.step_dt, h).reshape(
+                k, h, self._amp_width)
 
     # ------------------------------------------------------------- observing
 
@@ -625,7 +634,8 @@ class PointingVecEnv(VecEnv):
 
         Returns:
             observations, r_G (num_envs,), dones (num_envs,) and extras (``time_outs``, ``amp_obs``
-            (num_envs, 2F) pre-reset pairs, ``amp_phase`` (num_envs,), ``log``).
+            (num_envs, K·F) pre-reset windows [φ(s_t−K+2) … φ(s_t+1)] of ``amp_steps`` K frames (2:
+            pairs), ``amp_phase`` (num_envs,) of s_t, ``log``).
         """
         if self.episode_length_buf is not self._episode_buf_ref:  # rsl-rl's init_at_random_ep_len
             self._steps[:] = self.episode_length_buf.cpu().numpy()  # ends those episodes early (time-outs)
@@ -635,8 +645,11 @@ class PointingVecEnv(VecEnv):
         amp_next = self._amp.copy()  # φ(s_t+1) before any reset
         if self._stats.blowups:  # a blown-up s_t+1 is meaningless: pair s_t with itself
             amp_next[tr.blown_up] = amp_prev[tr.blown_up]
-        amp_pair = torch.from_numpy(np.concatenate([self._with_target(amp_prev, self._targets),
-                                                    self._with_target(amp_next, self._targets)], axis=1))
+        frames = [*(self._amp_hist[:, j] for j in range(self.amp_steps - 2)), amp_prev, amp_next]
+        amp_pair = torch.from_numpy(np.concatenate([self._with_target(f, self._targets) for f in frames], axis=1))
+        if self.amp_steps > 2:  # s_t joins the history of s_t+1; a reset below refills its rows
+            self._amp_hist[:, :-1] = self._amp_hist[:, 1:]
+            self._amp_hist[:, -1] = amp_prev
         dones = tr.terminated | tr.truncated
         self._reset_envs(np.flatnonzero(dones))
         self.episode_length_buf = self._episode_buf_ref = torch.from_numpy(self._steps.copy()).to(self.device)
@@ -669,18 +682,19 @@ class PointingVecEnv(VecEnv):
     # ------------------------------------------------------------ AMP interface
 
     def sample_expert_amp(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """Expert transitions of this task's clips: (n, 2F) pairs at the control dt, (n,) phases; with
-        ``disc_target_input`` each frame carries its clip's target plus a target-box offset."""
-        lib, rng = self.library, self._rng
+        """Expert transitions of this task's clips: (n, K·F) windows of ``amp_steps`` frames at the
+        control dt (2: pairs), (n,) phases of s_t; with ``disc_target_input`` each frame carries its
+        clip's target plus a target-box offset."""
+        lib, rng, k = self.library, self._rng, self.amp_steps
         if not self.cfg.disc_target_input:
-            return lib.sample_expert_pairs(n, self.step_dt, rng, device=self.device)
+            return lib.sample_expert_pairs(n, self.step_dt, rng, device=self.device, steps=k)
         clip_ids = lib.sample_clips(n, rng)
-        pairs, phase = lib.sample_expert_pairs(n, self.step_dt, rng, clip_ids=clip_ids)
+        pairs, phase = lib.sample_expert_pairs(n, self.step_dt, rng, clip_ids=clip_ids, steps=k)
         half = self.cfg.target_box_m / 2
         g = lib.targets[clip_ids] + rng.uniform(-half, half, size=(n, 3))
         f = pairs.numpy()
         w = self._amp_width
-        out = np.concatenate([self._with_target(f[:, :w], g), self._with_target(f[:, w:], g)], axis=1)
+        out = np.concatenate([self._with_target(f[:, j * w:(j + 1) * w], g) for j in range(k)], axis=1)
         return torch.from_numpy(out).to(self.device), phase.to(self.device)
 
     @property

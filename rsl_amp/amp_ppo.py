@@ -2,7 +2,8 @@
 
 ``cfg["algorithm"] = {"class_name": "rsl_amp:AMPPPO", ..., "amp_cfg": {...}}`` and the stock
 ``OnPolicyRunner`` drives it. The environment provides (see ``pointing_task.env``):
-``amp_dim``, ``extras["amp_obs"]`` = [φ(s_t), φ(s_t+1)] taken before any reset,
+``amp_dim``, optionally ``amp_steps`` K (default 2), ``extras["amp_obs"]`` = [φ(s_t), φ(s_t+1)] (K > 2:
+the window φ(s_t−K+2) … φ(s_t+1)) taken before any reset,
 ``extras["amp_phase"]`` (phase of s_t) and ``sample_expert_amp(n) -> (pairs, phases)``.
 
 Per step: r = w_G · r_env + w_I · r_I, r_I = −log(max(1 − D, 1e−4)) × scale with D = sigmoid(logit)
@@ -37,7 +38,7 @@ class AMPPPO(PPO):
         cfg = self.amp_cfg = AMPConfig.from_dict(amp_cfg)
         if cfg.amp_dim < 1:
             raise ValueError("amp_cfg.amp_dim is not set: build AMPPPO through construct_algorithm with an AMP env")
-        dim = 2 * cfg.amp_dim
+        dim = cfg.amp_steps * cfg.amp_dim
         self.discriminator = make_discriminator(cfg).to(self.device)
         self.amp_normalizer = EmpiricalNormalization(dim).to(self.device)
         fused = {"fused": True} if cfg.fused_adam else {}
@@ -68,9 +69,11 @@ class AMPPPO(PPO):
 
     @staticmethod
     def construct_algorithm(obs, env, cfg: dict, device: str) -> "AMPPPO":
-        """rsl-rl's constructor, with ``amp_dim`` from the env and the env's expert sampler."""
+        """rsl-rl's constructor, with ``amp_dim`` and ``amp_steps`` (2 if the env has none) from the
+        env and the env's expert sampler."""
         cfg["algorithm"].setdefault("amp_cfg", {})
-        cfg["algorithm"]["amp_cfg"] = {**cfg["algorithm"]["amp_cfg"], "amp_dim": int(env.amp_dim)}
+        cfg["algorithm"]["amp_cfg"] = {**cfg["algorithm"]["amp_cfg"], "amp_dim": int(env.amp_dim),
+                                       "amp_steps": int(getattr(env, "amp_steps", 2))}
         alg = PPO.construct_algorithm(obs, env, cfg, device)
         alg.expert = env.sample_expert_amp
         return alg
@@ -224,8 +227,8 @@ class AMPPPO(PPO):
 
 
 def make_discriminator(cfg: AMPConfig) -> torch.nn.Module:
-    """The discriminator ``cfg`` describes, over (N, 2·amp_dim) pairs."""
-    dim = 2 * cfg.amp_dim
+    """The discriminator ``cfg`` describes, over (N, amp_steps · amp_dim) windows (2: pairs)."""
+    dim = cfg.amp_steps * cfg.amp_dim
     if cfg.discriminator == "pfnn":
         return PFNNDiscriminator(dim, cfg.hidden_dims, cfg.activation, cfg.pfnn_control_points, cfg.pfnn_cyclic)
     return MLPDiscriminator(dim, cfg.hidden_dims, cfg.activation)

@@ -15,6 +15,9 @@ class AMPConfig:
 
     amp_dim: int = 0
     """F, the per-frame feature size (set from the env by ``AMPPPO.construct_algorithm``)."""
+    amp_steps: int = 2
+    """K, the frames of each discriminator sample (set from the env's ``amp_steps`` by
+    ``AMPPPO.construct_algorithm``; 2: the pair (s_t, s_t+1)). The discriminator's input is K·F."""
     discriminator: str = "mlp"
     """``"mlp"`` (AMP) or ``"pfnn"`` (phase-functioned, AMP-pfnn)."""
     hidden_dims: tuple = (256, 128)
@@ -76,6 +79,8 @@ class AMPConfig:
                 raise ValueError(f"amp_cfg.{field} must be one of {choices}, got {getattr(cfg, field)!r}")
         if not 0.0 <= cfg.input_noise <= 10.0:
             raise ValueError(f"amp_cfg.input_noise must be in [0, 10], got {cfg.input_noise}")
+        if cfg.amp_steps < 2:
+            raise ValueError(f"amp_cfg.amp_steps must be ≥ 2, got {cfg.amp_steps}")
         for field in ("replay_size", "batch_size", "disc_steps"):
             if getattr(cfg, field) < 1:
                 raise ValueError(f"amp_cfg.{field} must be ≥ 1, got {getattr(cfg, field)}")

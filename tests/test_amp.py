@@ -95,6 +95,48 @@ def test_the_discriminator_learns_to_tell_expert_from_policy():
     assert gap_after > gap_before + 0.1  # the style reward now prefers expert-like transitions
 
 
+class DummyWindowEnv(DummyAMPEnv):
+    """The dummy env with windows of 3 frames (``amp_steps``): [s_t−1, s_t, s_t+1]."""
+
+    amp_steps = 3
+
+    def __init__(self, num_envs=8, seed=0):
+        super().__init__(num_envs, seed)
+        self.before = torch.zeros(num_envs, 3)
+
+    def step(self, actions):
+        before = self.before
+        self.before = self.state.clone()
+        obs, rewards, dones, extras = super().step(actions)
+        extras["amp_obs"] = torch.cat([before, extras["amp_obs"]], dim=1)
+        self.before[dones] = 0.0
+        return obs, rewards, dones, extras
+
+    def sample_expert_amp(self, n):
+        s = 1.0 + 0.1 * torch.randn(n, 3, generator=self.gen)
+        return torch.cat([s, s, s], dim=1), torch.rand(n, generator=self.gen)
+
+
+@pytest.mark.parametrize("discriminator", ["mlp", "pfnn"])
+def test_ampppo_takes_the_windows_length_from_the_env(tmp_path, discriminator):
+    torch.manual_seed(0)
+    env = DummyWindowEnv()
+    runner = OnPolicyRunner(env, copy.deepcopy(_cfg(discriminator)), log_dir=str(tmp_path), device="cpu")
+    alg = runner.alg
+    assert (alg.amp_cfg.amp_steps, alg.amp_cfg.amp_dim) == (3, 3)
+    x = torch.zeros(5, 9)
+    assert alg.discriminator(x, torch.zeros(5)).shape == (5,)  # K·F inputs
+    runner.learn(3)
+    assert alg.replay.pairs.shape[1] == 9 and alg.replay.size == 100  # full (3 rollouts of 64 rows)
+    again = OnPolicyRunner(DummyWindowEnv(), copy.deepcopy(_cfg(discriminator)), log_dir=None, device="cpu")
+    again.load(str(tmp_path / "model_2.pt"))
+    probe = env.sample_expert_amp(16)
+    torch.testing.assert_close(again.alg.style_reward(*probe), alg.style_reward(*probe))
+    with pytest.raises(RuntimeError, match="size mismatch"):  # a pair discriminator does not load a window's
+        OnPolicyRunner(DummyAMPEnv(), copy.deepcopy(_cfg(discriminator)), log_dir=None,
+                       device="cpu").load(str(tmp_path / "model_2.pt"))
+
+
 def test_catmull_rom_blend_hits_control_points_and_is_continuous():
     phase = torch.tensor([0.0, 1 / 3, 2 / 3, 1.0])
     torch.testing.assert_close(catmull_rom_coefficients(phase), torch.eye(4))  # clamped: p_k = k/3

@@ -292,6 +292,8 @@ def test_registry_and_overrides():
         make_env_cfg("Pointing-All-v0", embodyment="full_body")
     with pytest.raises(ValueError, match="goal_gate"):
         make_env_cfg("Pointing-All-v0", goal_gate="sometimes")
+    with pytest.raises(ValueError, match="amp_steps"):
+        make_env_cfg("Pointing-All-v0", amp_steps=1)
     with pytest.raises(TaskError, match="already registered"):
         from pointing_task.registry import TaskSpec, register_task
         register_task(TaskSpec("Pointing-All-v0", "dup", PointingEnvCfg))
@@ -340,6 +342,37 @@ def test_amp_pairs_are_taken_before_the_reset():
             assert not torch.allclose(pair[dones, f:], obs["amp"][dones])
         prev = obs["amp"]
     assert saw_done
+
+
+def test_amp_windows_hold_the_last_frames_and_start_from_the_clip():
+    k = 4
+    env = make_vec_env("Pointing-Cluster5-v0", 4, random_start_fraction=1.0, seed=3, nthread=1, amp_steps=k)
+    f, dt = env.amp_dim, env.step_dt
+    # at a reset the frames before s_0 are the clip's own, one control step apart (not copies of s_0)
+    before = env.library.window_features(env.clip_ids, env._time - dt, dt, k - 2)
+    seen = [env.get_observations()["amp"]]
+    saw_done = False
+    for step in range(env.max_episode_length + 1):
+        obs, _, dones, extras = env.step(torch.zeros(4, env.num_actions))
+        window = extras["amp_obs"]
+        assert window.shape == (4, k * f)
+        torch.testing.assert_close(window[:, -2 * f:-f], seen[-1], rtol=0, atol=0)  # s_t
+        if step == 0:
+            torch.testing.assert_close(window[:, :(k - 2) * f], torch.from_numpy(before), rtol=0, atol=0)
+        if step >= k - 2:
+            fresh = torch.from_numpy(env._steps <= k - 2)  # rows whose window reaches back past a reset
+            for j in range(k - 2):
+                old = seen[-(k - 1) + j]
+                assert torch.equal(window[~fresh & ~dones, j * f:(j + 1) * f], old[~fresh & ~dones])
+        if dones.any():  # the reset rows' next windows start from their new clip
+            saw_done = True
+            rows = np.flatnonzero(dones.numpy())
+            hist = env.library.window_features(env.clip_ids[rows], env._time[rows] - dt, dt, k - 2)
+            np.testing.assert_array_equal(env._amp_hist[rows].reshape(len(rows), -1), hist)
+        seen.append(obs["amp"])
+    assert saw_done
+    expert, phase = env.sample_expert_amp(32)
+    assert expert.shape == (32, k * f) and phase.shape == (32,)
 
 
 @pytest.mark.parametrize("discriminator", ["mlp", "pfnn"])
