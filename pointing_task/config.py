@@ -173,6 +173,14 @@ class PointingEnvCfg:
     with the Gaussian (σ 0.25 m) the pull from a raised arm ~0.8 m away is flat, and the policies
     held the arm up through most of the retraction and then dropped it at 2–3 m/s, where the clips
     come back over 1.4 s at 1.3–1.5 m/s."""
+    rest_progress_own: bool = False
+    """With ``rest_progress``: d₀ is the policy's own pointing wrist's distance from its rest at the
+    episode's first step after the clip's hold (≥ 5 cm), not the clip's. Ours (session 35): from the
+    clip's d₀, a wrist that sinks through the hold, keeping its forearm on the target (which r_pt
+    does not charge), starts the way back already part of the way and is paid for it at once; the
+    shipped policies do, and hold 0.15 m/s where the clips hold 0.02. With the phase input frozen
+    at its hold-start value the same amp_base policy holds at 0.03 m/s (docs/learner.md). From its
+    own d₀ the way back starts at 0 wherever the hold ended."""
     rest_settle_sigma_m: float = 0.0
     """> 0, with ``rest_progress``: once the clip's hand is back at rest, pay R_PT_MAX·gain·exp(−(d/σ)²)
     instead of the share of the way back, so that the last centimetres count. Ours (session 14): with

@@ -337,6 +337,7 @@ class PointingVecEnv(VecEnv):
         self._hold_best = np.zeros(n, dtype=np.float64)  # best r_pt in this episode's hold so far
         self._start_r_pt = np.zeros(n, dtype=np.float64)  # r_pt of the episode's start pose (rest_after_point)
         self._hold_raise = np.zeros(n, dtype=np.float64)  # farthest from rest in this hold (rest_after_raise)
+        self._retract_own = np.full(n, np.nan)  # the wrist's distance from rest as this hold ended (rest_progress_own)
         # the last two clipped actions (the action-rate penalty) and this step's rate measure
         self._action_prev = np.zeros((n, m.nu))
         self._action_before = np.zeros((n, m.nu))
@@ -484,6 +485,7 @@ class PointingVecEnv(VecEnv):
         # starts in it must still point for the rest of it
         self._hold_best[ids] = np.where(times > self._hold[2][clip_ids], R_PT_MAX, 0.0)
         self._hold_raise[ids] = np.where(times > self._hold[2][clip_ids], self._retract_from[clip_ids], 0.0)
+        self._retract_own[ids] = np.nan  # set at the episode's first step after its clip's hold
         self._hold_reach[ids] = 0.0
         self._hold_from[ids] = np.nan
         hand = self._clip_right[clip_ids].astype(np.int64)
@@ -580,7 +582,7 @@ class PointingVecEnv(VecEnv):
             cfg.rest_before_raise, cfg.rest_progress, self._retract_from, cfg.lead_in_sigma_m, self._hold_best,
             self._start_r_pt, cfg.rest_after_raise, self._hold_raise, cfg.rest_settle_sigma_m,
             math.radians(cfg.aim_sigma_deg), cfg.aim_in_hold, cfg.max_joint_speed, self._free_root, cfg.fall_height_m,
-            self._pace, self.library.clip_fps, o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
+            self._pace, self.library.clip_fps, cfg.rest_progress_own, self._retract_own, o["goal"], o["angle_deg"], o["active"], o["blown"], o["fallen"], o["terminated"], o["truncated"]))
         blown = o["blown"]
         if cfg.hold_still_weight > 0 or cfg.hold_sag_weight > 0 or cfg.hold_fall_weight > 0:
             clip = self._clip  # while the clip holds (its clock is after the step now)

@@ -102,7 +102,7 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                   time, dt, steps, limit, raise_start, hold_start, hold_end, gate, rest_end, rest_wrist, rest_sigma,
                   rest_after_point, rest_before_raise, rest_progress, retract_from, lead_in_sigma, hold_best, start_r_pt,
                   rest_after_raise, hold_raise, settle_sigma, aim_sigma, aim_in_hold, max_speed, free_root,
-                  fall_height, pace, pace_fps, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
+                  fall_height, pace, pace_fps, rest_own, retract_own, goal, angle_deg, active, blown, fallen, terminated, truncated) -> np.ndarray:
     """Advance the clocks and judge one control step for every env (writes the ``goal`` … arrays).
 
     Returns:
@@ -146,6 +146,10 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
             hold_best[i] = max(hold_best[i], r_pt)
             if rest_after_raise:  # how far from rest the hold took the wrist
                 hold_raise[i] = max(hold_raise[i], math.sqrt(squared_distance(site_xpos[i, w], rest_wrist[c])))
+        if rest_own and time[i] > hold_end[c] and math.isnan(retract_own[i]) and not blown[i]:
+            # the way back starts where this hold ended, not where the clip's did
+            retract_own[i] = max(0.05, math.sqrt(squared_distance(site_xpos[i, w], rest_wrist[c])))
+        d0 = retract_own[i] if rest_own and not math.isnan(retract_own[i]) else retract_from[c]
         if rest_sigma > 0.0 and not blown[i]:  # back to rest after the hold: R_PT_MAX·exp(−(d/σ)²)
             ramp = rest_weight(tp, hold_end[c], rest_end[c])
             gain = 1.0
@@ -163,7 +167,7 @@ def evaluate_step(site_xpos, qpos, qvel, warning, bad_warnings, targets, clip, c
                 elif rest_progress and settle_sigma > 0.0 and time[i] >= rest_end[c]:  # the clip is back: settle
                     goal[i] += gain * R_PT_MAX * math.exp(-d2 / (settle_sigma * settle_sigma))
                 elif rest_progress:  # the share of the way back, capped by the ramp: keeping up is all it pays
-                    back = max(0.0, 1.0 - math.sqrt(d2) / retract_from[c])
+                    back = max(0.0, 1.0 - math.sqrt(d2) / d0)
                     goal[i] += gain * R_PT_MAX * min(back, ramp)
                 else:
                     goal[i] += ramp * gain * R_PT_MAX * math.exp(-d2 / (rest_sigma * rest_sigma))

@@ -17,7 +17,7 @@ from motions.reward import R_PT_MAX, pointing_angle, pointing_reward, reward_fro
 from pointing_task.kernels import RAISE_SHARE
 
 __all__ = ["RAISE_SHARE", "R_PT_MAX", "ClipTiming", "goal_reward", "hold_raise", "pointing_angle", "pointing_reward",
-           "reward_from_angle", "reward_to_angle_deg"]
+           "retract_own", "reward_from_angle", "reward_to_angle_deg"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +104,15 @@ def goal_reward(angle_rad: float, t: float, clip: ClipTiming, *, gate: str = "no
     if lead_in_sigma_m > 0 and t < clip.raise_start:  # waiting at rest for the clip's raise costs nothing
         goal -= R_PT_MAX * (1.0 - math.exp(-(wrist_to_rest_m / lead_in_sigma_m) ** 2))
     return goal - action_rate_weight * action_rate, hold_best
+
+
+def retract_own(retract_own_m: float, t: float, clip: ClipTiming, wrist_to_rest_m: float) -> float:
+    """``rest_progress_own``'s d₀ after a step at clip time ``t``: NaN until the clip's hold has ended,
+    then the wrist's distance from its rest at the first step past it (≥ 5 cm), kept for the episode
+    (``retract_own_m`` before the step). Pass it as ``goal_reward``'s ``retract_from_m`` once set."""
+    if math.isnan(retract_own_m) and t > clip.hold_end:
+        return max(0.05, wrist_to_rest_m)
+    return retract_own_m
 
 
 def hold_raise(hold_raise_m: float, t: float, clip: ClipTiming, wrist_to_rest_m: float) -> float:

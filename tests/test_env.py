@@ -536,15 +536,18 @@ REFERENCE_CONFIGS = [  # env options the plain-Python r_G (pointing_task.rewards
     dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, pace_by_clip=True,
          trim_lead_in=True, random_start_fraction=0.5),
     dict(goal_gate="cap_latch", aim_sigma_deg=20.0, aim_in_hold=True, trim_lead_in=True, random_start_fraction=0.5),
+    dict(goal_gate="cap_latch", rest_sigma_m=0.25, rest_after_point=True, rest_progress=True, rest_progress_own=True,
+         trim_lead_in=True, random_start_fraction=0.7),
 ]
 
 
 @pytest.mark.parametrize("options", REFERENCE_CONFIGS,
                          ids=["latch_rest_rate", "none_aim", "ramp_rest_before", "latch_lead_in", "cap_latch_trimmed", "hold_latch",
-                              "rest_progress", "rest_after_raise", "rest_settle", "paced", "aim_in_hold"])
+                              "rest_progress", "rest_after_raise", "rest_settle", "paced", "aim_in_hold",
+                              "rest_progress_own"])
 def test_kernel_reward_equals_the_plain_python_reference(options):
     from motions.reward import pointing_angle
-    from pointing_task.rewards import ClipTiming, goal_reward, hold_raise
+    from pointing_task.rewards import ClipTiming, goal_reward, hold_raise, retract_own
 
     env = make_vec_env("Pointing-All-v0", 8, seed=3, nthread=1, **options)
     cfg = env.cfg
@@ -552,7 +555,7 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
     start_r = pointing_reward_of_clip_hand(env)
     compared = paid = 0  # paid: steps that reach the option's own branch
     for _ in range(120):
-        hold_best_before, hold_raise_before = env._hold_best.copy(), env._hold_raise.copy()
+        hold_best_before, hold_raise_before, own_before = env._hold_best.copy(), env._hold_raise.copy(), env._retract_own.copy()
         a = 0.4 * torch.randn(8, env.num_actions, generator=gen)
         a[:3] = 0.0
         _, r, _, _ = env.step(a)
@@ -565,12 +568,14 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
             timing = ClipTiming(env._hold[0][c], env._hold[1][c], env._hold[2][c], env._rest_end[c])
             to_rest = float(np.linalg.norm(wrists[i] - env._rest_wrist[c]))
             raised = hold_raise(float(hold_raise_before[i]), float(env._time[i]), timing, to_rest)
+            own = retract_own(float(own_before[i]), float(env._time[i]), timing, to_rest) if cfg.rest_progress_own else np.nan
+            d0 = own if cfg.rest_progress_own and not np.isnan(own) else float(env._retract_from[c])
             expected, best = goal_reward(
                 angle, float(env._time[i]), timing, gate=cfg.goal_gate, hold_best=float(hold_best_before[i]),
                 start_r_pt=float(start_r[i]), wrist_to_rest_m=to_rest,
                 rest_sigma_m=cfg.rest_sigma_m, rest_after_point=cfg.rest_after_point,
                 rest_before_raise=cfg.rest_before_raise, rest_progress=cfg.rest_progress,
-                retract_from_m=float(env._retract_from[c]), lead_in_sigma_m=cfg.lead_in_sigma_m,
+                retract_from_m=d0, lead_in_sigma_m=cfg.lead_in_sigma_m,
                 rest_after_raise=cfg.rest_after_raise, hold_raise_m=raised, rest_settle_sigma_m=cfg.rest_settle_sigma_m,
                 aim_sigma_deg=cfg.aim_sigma_deg, aim_in_hold=cfg.aim_in_hold,
                 action_rate=float(env._action_rate[i]), action_rate_weight=cfg.action_rate_weight,
@@ -582,10 +587,13 @@ def test_kernel_reward_equals_the_plain_python_reference(options):
                 paid += bool(env._time[i] > env._hold[2][c])  # where the gain is paid (partial ones: test_reward)
             if cfg.rest_settle_sigma_m > 0:
                 paid += bool(env._time[i] >= env._rest_end[c])
+            if cfg.rest_progress_own:
+                assert np.isnan(own) == np.isnan(env._retract_own[i]) and (np.isnan(own) or env._retract_own[i] == pytest.approx(own))
+                paid += bool(not np.isnan(own) and abs(own - env._retract_from[c]) > 0.02)  # its d₀ is not the clip's
             compared += 1
         start_r = np.where(keep, start_r, pointing_reward_of_clip_hand(env))
     assert compared > 500
-    if cfg.rest_after_raise or cfg.rest_settle_sigma_m > 0:
+    if cfg.rest_after_raise or cfg.rest_settle_sigma_m > 0 or cfg.rest_progress_own:
         assert paid > 20
 
 

@@ -102,6 +102,24 @@ def test_the_way_back_pays_its_share_capped_by_the_ramp():
         0.5 + 0.3 * R_PT_MAX * math.exp(-(0.4 / 0.25) ** 2))
 
 
+def test_the_way_back_from_the_own_hold_end_pays_nothing_for_sinking_in_the_hold():
+    from pointing_task.rewards import ClipTiming, goal_reward, retract_own
+
+    clip = ClipTiming(raise_start=0.1, hold_start=1.1, hold_end=2.1, rest=3.1)
+    # d₀ is unset through the hold, then the wrist's distance at the first step past it, then kept
+    assert math.isnan(retract_own(math.nan, 2.0, clip, 0.5))
+    assert retract_own(math.nan, 2.13, clip, 0.5) == 0.5
+    assert retract_own(0.5, 2.3, clip, 0.2) == 0.5
+    assert retract_own(math.nan, 2.13, clip, 0.01) == 0.05  # the floor, as the clip's d₀
+    kw = dict(gate="latch", hold_best=0.5, rest_sigma_m=0.25, rest_progress=True)
+    angle = math.radians(60.0)
+    # a hold that sank from the clip's 0.8 m to 0.5 m: 0.1 s past the hold (ramp 0.1), 0.48 m from rest.
+    # From the clip's d₀ it is 0.4 of the way back, paid the ramp's 0.1 at once; from its own, 0.04
+    r_clip, _ = goal_reward(angle, 2.2, clip, wrist_to_rest_m=0.48, retract_from_m=0.8, **kw)
+    r_own, _ = goal_reward(angle, 2.2, clip, wrist_to_rest_m=0.48, retract_from_m=0.5, **kw)
+    assert r_clip == pytest.approx(0.5 + 0.1 * R_PT_MAX) and r_own == pytest.approx(0.5 + 0.04 * R_PT_MAX)
+
+
 def test_rest_after_raise_pays_the_way_back_to_an_arm_that_rose_however_it_pointed():
     from pointing_task.config import PointingEnvCfg
     from pointing_task.rewards import RAISE_SHARE, ClipTiming, goal_reward, hold_raise
