@@ -68,10 +68,11 @@ class MotionLibrary:
         embodiment: ``"upper_body"`` or ``"full_body"``: which hinges and key keypoints to expose.
         add_mirrors: also add every clip's mirror (for datasets that are not mirrored yet).
         segment_phase: :meth:`phase` is the segment-aligned phase (see there), not t / T_clip.
+        hold_still_phase: :meth:`phase`'s clock stops through each clip's hold (see there).
     """
 
     def __init__(self, clips: Sequence[Clip], embodiment: str = "upper_body", add_mirrors: bool = False,
-                 segment_phase: bool = False):
+                 segment_phase: bool = False, hold_still_phase: bool = False):
         if embodiment not in EMBODIMENTS:
             raise ValueError(f"unknown embodiment {embodiment!r}; expected one of {EMBODIMENTS}")
         clips = list(clips)
@@ -94,6 +95,9 @@ class MotionLibrary:
         self.targets = np.array([c.target for c in clips])
         self.hands = [c.hand for c in clips]
         self.segment_phase = segment_phase
+        self.hold_still_phase = hold_still_phase
+        if segment_phase and hold_still_phase:
+            raise ValueError("segment_phase and hold_still_phase are alternatives: set one of the two")
         # (clips, 6) knot times, seconds: start, raise, hold start, hold end, back at rest, end
         bounds = np.array([c.phase_bounds for c in clips], dtype=np.float64) / self.clip_fps[:, None]
         self.phase_knots = np.column_stack([np.zeros(len(clips)), bounds, self.clip_duration])
@@ -151,9 +155,17 @@ class MotionLibrary:
         shipped dataset), so at one normalised time some clips hold and some retract, and a policy
         that sees t / T_clip alone cannot know when its clip's hold ends. Under the aligned phase a
         value names one stage of the gesture in every clip, as the foot-contact phase of PFNN does.
+
+        With ``hold_still_phase`` the clock stops while the clip holds: (t − h) / (T_clip − H), H the
+        hold's length and h = clamp(t − hold start, 0, H) the part of it behind t.
         """
         clip_ids = np.asarray(clip_ids)
         times = np.asarray(times, dtype=np.float64)
+        if self.hold_still_phase:
+            knots = self.phase_knots[clip_ids]
+            held = knots[:, 3] - knots[:, 2]  # hold end − hold start
+            behind = np.clip(times - knots[:, 2], 0.0, held)
+            return np.clip((times - behind) / np.maximum(self.clip_duration[clip_ids] - held, 1e-9), 0.0, 1.0)
         if not self.segment_phase:
             return np.clip(times / self.clip_duration[clip_ids], 0.0, 1.0)
         knots = self.phase_knots[clip_ids]

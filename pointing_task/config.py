@@ -97,6 +97,15 @@ class PointingEnvCfg:
     piecewise linear in time through its raise, hold start, hold end and return to rest, which map
     to the clips' median t / T_clip (``MotionLibrary.phase``). Ours: with t / T_clip the clips' hold
     ends anywhere in 0.53–0.65, and the policies began their retraction inside the hold."""
+    hold_still_phase: bool = False
+    """The phase's clock stops through the clip's hold: p = (t − h(t)) / (T_clip − H), h(t) the part
+    of the hold (H long) behind t. It still goes 0 → 1 over the clip, is constant while the clip
+    holds, and moves again as the hold ends. Ours (session 35): a policy's action is a smooth
+    function of its phase, and a phase that advances through the hold lets the arm move as the
+    hold goes on: with the phase input frozen at its hold-start value, the shipped amp_base and
+    amp_pfnn_1 policies hold at 0.027 and 0.007 m/s instead of sinking 16–21 cm
+    (``benchmarks/hold_phase_probe.py``). The policy's, the critic's and the discriminator's phase
+    (``MotionLibrary.phase``). Not with ``segment_phase``."""
     hand_input: bool = True
     """Give the policy the reference clip's pointing hand (+1 right, −1 left): near the midline either
     hand is plausible, and r_G is paid for the clip's hand only."""
@@ -339,6 +348,8 @@ class PointingEnvCfg:
             bad("target_box_m", "must be in [0, 1] metres")
         if not 0.0 <= self.target_region_fraction <= 1.0:
             bad("target_region_fraction", "must be in [0, 1]")
+        if self.hold_still_phase and self.segment_phase:
+            bad("hold_still_phase", "is an alternative to segment_phase: set one of the two")
         if not isinstance(self.amp_steps, int) or not 2 <= self.amp_steps <= 64:
             bad("amp_steps", "must be an integer in [2, 64]")
         if self.goal_gate not in GOAL_GATES:

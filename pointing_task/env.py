@@ -222,7 +222,8 @@ class PointingVecEnv(VecEnv):
         clips = [train[i] for i in indices]
         if cfg.trim_lead_in:
             clips = [c.trimmed(cfg.lead_in_keep_s) for c in clips]
-        self.library = MotionLibrary(clips, cfg.embodiment, segment_phase=cfg.segment_phase)
+        self.library = MotionLibrary(clips, cfg.embodiment, segment_phase=cfg.segment_phase,
+                                     hold_still_phase=cfg.hold_still_phase)
         self.lead_in_trimmed_s = np.array([c.params.get("trimmed_lead_in_frames", 0) / c.fps for c in clips])
         """(clips,) seconds of each task clip's lead-in that ``trim_lead_in`` dropped (0 without it)."""
         self.switch_azimuth_deg = fit_switch_azimuth(np.array([c.target for c in train]), [c.hand for c in train])

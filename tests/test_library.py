@@ -52,6 +52,21 @@ def test_expert_windows_are_frames_one_step_apart_and_repeat_the_first_before_th
     assert np.array_equal(w[0], w[1]) and not np.array_equal(w[2], w[4])
 
 
+def test_the_hold_still_phase_stops_its_clock_through_the_hold(shipped):
+    still = MotionLibrary(shipped.split("train"), "upper_body", hold_still_phase=True)
+    c = 3
+    _, _, hs, he, _, end = still.phase_knots[c]
+    ids = np.full(5, c)
+    # by hand: before the hold t / (T − H); through it the hold-start value; after it (t − H) / (T − H)
+    times = np.array([0.5 * hs, hs, 0.5 * (hs + he), he, 0.5 * (he + end)])
+    span = end - (he - hs)
+    expected = np.array([0.5 * hs, hs, hs, hs, 0.5 * (he + end) - (he - hs)]) / span
+    np.testing.assert_allclose(still.phase(ids, times), expected, atol=1e-12)
+    assert still.phase(np.array([c]), np.array([end]))[0] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="alternatives"):
+        MotionLibrary(shipped.split("train")[:2], "upper_body", segment_phase=True, hold_still_phase=True)
+
+
 def test_velocities_match_finite_differences(library):
     clip = library.clips[0]
     a = library.state(np.array([0]), np.array([1.0]))
