@@ -55,11 +55,17 @@ def _cfg(discriminator="mlp"):
             "critic": {"class_name": "MLPModel", "hidden_dims": [32]}}
 
 
+def _runner(env, discriminator="mlp", log_dir=None) -> OnPolicyRunner:
+    """The stock runner with AMPPPO on a dummy env."""
+    return OnPolicyRunner(env, copy.deepcopy(_cfg(discriminator)), log_dir=None if log_dir is None else str(log_dir),
+                          device="cpu")
+
+
 @pytest.mark.parametrize("discriminator", ["mlp", "pfnn"])
 def test_ampppo_trains_saves_and_resumes(tmp_path, discriminator):
     torch.manual_seed(0)
     env = DummyAMPEnv()
-    runner = OnPolicyRunner(env, copy.deepcopy(_cfg(discriminator)), log_dir=str(tmp_path), device="cpu")
+    runner = _runner(env, discriminator, tmp_path)
     alg = runner.alg
     probe = env.sample_expert_amp(64)
     before = alg.style_reward(*probe).detach().clone()
@@ -121,20 +127,19 @@ class DummyWindowEnv(DummyAMPEnv):
 def test_ampppo_takes_the_windows_length_from_the_env(tmp_path, discriminator):
     torch.manual_seed(0)
     env = DummyWindowEnv()
-    runner = OnPolicyRunner(env, copy.deepcopy(_cfg(discriminator)), log_dir=str(tmp_path), device="cpu")
+    runner = _runner(env, discriminator, tmp_path)
     alg = runner.alg
     assert (alg.amp_cfg.amp_steps, alg.amp_cfg.amp_dim) == (3, 3)
     x = torch.zeros(5, 9)
     assert alg.discriminator(x, torch.zeros(5)).shape == (5,)  # K·F inputs
     runner.learn(3)
     assert alg.replay.pairs.shape[1] == 9 and alg.replay.size == 100  # full (3 rollouts of 64 rows)
-    again = OnPolicyRunner(DummyWindowEnv(), copy.deepcopy(_cfg(discriminator)), log_dir=None, device="cpu")
+    again = _runner(DummyWindowEnv(), discriminator)
     again.load(str(tmp_path / "model_2.pt"))
     probe = env.sample_expert_amp(16)
     torch.testing.assert_close(again.alg.style_reward(*probe), alg.style_reward(*probe))
     with pytest.raises(RuntimeError, match="size mismatch"):  # a pair discriminator does not load a window's
-        OnPolicyRunner(DummyAMPEnv(), copy.deepcopy(_cfg(discriminator)), log_dir=None,
-                       device="cpu").load(str(tmp_path / "model_2.pt"))
+        _runner(DummyAMPEnv(), discriminator).load(str(tmp_path / "model_2.pt"))
 
 
 def test_catmull_rom_blend_hits_control_points_and_is_continuous():
