@@ -15,12 +15,11 @@ duration), which a wrist that goes out and comes back keeps small however fast i
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
 import torch
+from common import write_json
 
 from pointing_task.evaluation.naturalness import HOLD_BAND_M
 
@@ -48,12 +47,10 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     from motions.dataset import load_dataset
-    from motions.paths import DEFAULT_DATASET
     from pointing_task.evaluation.accuracy import spherical_grid
     from pointing_task.evaluation.systems import load_system
 
-    train = np.array([c.target for c in load_dataset(DEFAULT_DATASET).split("train")])
-    grid = spherical_grid(train)[::args.stride]
+    grid = spherical_grid(load_dataset().targets("train"))[::args.stride]
     table = {}
     for spec in args.systems:
         name, _, run = spec.partition("=")
@@ -64,9 +61,7 @@ def main(argv=None) -> int:
         print(f"{name:12s} band {t['band_s']:.2f} s, speed in it " + " / ".join(
             f"{t[f'speed_lag{lag}_mps']:.3f}" for lag in LAGS) + f" m/s (lags {LAGS}), net drift {t['drift_mps']:.3f} m/s")
     if args.out:
-        tmp = Path(args.out).with_suffix(".tmp")
-        tmp.write_text(json.dumps({"systems": args.systems, "grid_points": len(grid), "medians": table}, indent=2))
-        tmp.replace(args.out)
+        write_json(args.out, {"systems": args.systems, "grid_points": len(grid), "medians": table})
     return 0
 
 

@@ -17,12 +17,11 @@ passes, not because the physics or its own state pull it down.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
 import torch
+from common import write_json
 
 
 def rollout(policy, env, clips: np.ndarray, targets: np.ndarray, freeze: bool) -> tuple[float, float]:
@@ -83,9 +82,7 @@ def main(argv=None) -> int:
         rows[label] = {"hold_speed_median_mps": speed, "hold_height_change_median_m": drop}
         print(f"{label:26s} hold speed {speed:.3f} m/s, wrist height change {100 * drop:+.1f} cm")
     if args.out:
-        tmp = Path(args.out).with_suffix(".tmp")
-        tmp.write_text(json.dumps({"run": args.run, "gestures": args.gestures, "seed": args.seed, **rows}, indent=2))
-        tmp.replace(args.out)
+        write_json(args.out, {"run": args.run, "gestures": args.gestures, "seed": args.seed, **rows})
     return 0
 
 

@@ -14,7 +14,7 @@ import torch
 
 from motions.clip import Clip
 from motions.dataset import DEFAULT_DATASET, load_dataset
-from motions.features import KEY_KEYPOINTS, HumanoidState, amp_frame_features, amp_pair_features
+from motions.features import KEY_KEYPOINTS, HumanoidState, amp_frame_features
 from motions.humanoid import EMBODIMENTS, build_model, hinge_names
 from motions.kinematics import full_body_qpos_names
 from motions.mirror import mirror_clip
@@ -213,13 +213,13 @@ class MotionLibrary:
         return (self._joint_pos[a] + (self._joint_pos[b] - self._joint_pos[a]) * w,
                 self._joint_vel[a] + (self._joint_vel[b] - self._joint_vel[a]) * w)
 
-    def window_features(self, clip_ids: np.ndarray, last: np.ndarray, dt: float, frames: int) -> np.ndarray:
-        """(n, frames · F) float32 AMP features of each clip at ``last − (frames − 1)·dt, …, last``
-        (seconds; times clamped to the clip, so a window reaching before its start repeats the first
-        frame), oldest first."""
+    def window_features(self, clip_ids: np.ndarray, first: np.ndarray, dt: float, frames: int) -> np.ndarray:
+        """(n, frames · F) float32 AMP features of each clip at ``first, first + dt, …, first +
+        (frames − 1)·dt`` (seconds; times clamped to the clip, so a window reaching before its start
+        repeats the first frame), oldest first. Two frames are :func:`amp_pair_features`' pair."""
         clip_ids = np.asarray(clip_ids)
         n = len(clip_ids)
-        times = np.asarray(last, dtype=np.float64)[:, None] + dt * np.arange(1 - frames, 1)[None, :]
+        times = np.asarray(first, dtype=np.float64)[:, None] + dt * np.arange(frames)[None, :]
         feats = amp_frame_features(self.state(np.repeat(clip_ids, frames), times.reshape(-1)))
         return feats.reshape(n, frames * feats.shape[1])
 
@@ -234,20 +234,16 @@ class MotionLibrary:
             device: torch device of the result.
             clip_ids: (n,) clips to take them from (default: drawn as :meth:`sample_clips` draws).
             steps: frames per sample: 2, the pair (s_t, s_t+1); K > 2, the window s_t−K+2 … s_t+1
-                (:meth:`window_features`; frames before a clip's start repeat its first, as the
-                env's history at a reset does). s_t is drawn as for a pair.
+                (frames before a clip's start repeat its first, as the env's history at a reset
+                does). s_t is drawn as for a pair.
 
         Returns:
-            features (n, steps · F) float32 (pairs: :func:`motions.features.amp_pair_features`), and
-            the phase of s_t (n,) float32.
+            features (n, steps · F) float32 (:meth:`window_features`), and the phase of s_t (n,)
+            float32.
         """
         if clip_ids is None:
             clip_ids = self.sample_clips(n, rng)
         t = self.sample_times(clip_ids, rng, end_margin=dt)
-        if steps == 2:
-            feats = amp_pair_features(self.state(clip_ids, t), self.state(clip_ids, t + dt))
-        else:
-            feats = self.window_features(clip_ids, t + dt, dt, steps)
-        feats = torch.from_numpy(feats).to(device)
+        feats = torch.from_numpy(self.window_features(clip_ids, t - (steps - 2) * dt, dt, steps)).to(device)
         phase = torch.as_tensor(self.phase(clip_ids, t), dtype=torch.float32, device=device)
         return feats, phase

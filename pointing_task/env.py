@@ -500,7 +500,7 @@ class PointingVecEnv(VecEnv):
         self._amp_features(ids, self._amp)
         if self.amp_steps > 2:  # the states before the start are the clip's (its first frame before it)
             h = self.amp_steps - 2
-            self._amp_hist[ids] = lib.window_features(clip_ids, times - self.step_dt, self.step_dt, h).reshape(
+            self._amp_hist[ids] = lib.window_features(clip_ids, times - h * self.step_dt, self.step_dt, h).reshape(
                 k, h, self._amp_width)
 
     # ------------------------------------------------------------- observing

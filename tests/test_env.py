@@ -349,7 +349,7 @@ def test_amp_windows_hold_the_last_frames_and_start_from_the_clip():
     env = make_vec_env("Pointing-Cluster5-v0", 4, random_start_fraction=1.0, seed=3, nthread=1, amp_steps=k)
     f, dt = env.amp_dim, env.step_dt
     # at a reset the frames before s_0 are the clip's own, one control step apart (not copies of s_0)
-    before = env.library.window_features(env.clip_ids, env._time - dt, dt, k - 2)
+    before = env.library.window_features(env.clip_ids, env._time - (k - 2) * dt, dt, k - 2)
     seen = [env.get_observations()["amp"]]
     saw_done = False
     for step in range(env.max_episode_length + 1):
@@ -367,7 +367,7 @@ def test_amp_windows_hold_the_last_frames_and_start_from_the_clip():
         if dones.any():  # the reset rows' next windows start from their new clip
             saw_done = True
             rows = np.flatnonzero(dones.numpy())
-            hist = env.library.window_features(env.clip_ids[rows], env._time[rows] - dt, dt, k - 2)
+            hist = env.library.window_features(env.clip_ids[rows], env._time[rows] - (k - 2) * dt, dt, k - 2)
             np.testing.assert_array_equal(env._amp_hist[rows].reshape(len(rows), -1), hist)
         seen.append(obs["amp"])
     assert saw_done

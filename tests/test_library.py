@@ -46,7 +46,7 @@ def test_expert_windows_are_frames_one_step_apart_and_repeat_the_first_before_th
     torch.testing.assert_close(windows[:, -2 * f:], pairs, rtol=0, atol=1e-6)
     assert torch.equal(phase, phase_w)
     # by hand: clip 3 at 2 frames (1/15 s) in, frames at −2, −1, 0, 1, 2 steps; the first two clamp to t = 0
-    w = library.window_features(np.array([3]), np.array([2 * dt]), dt, k)[0].reshape(k, f)
+    w = library.window_features(np.array([3]), np.array([-2 * dt]), dt, k)[0].reshape(k, f)
     frames = amp_frame_features(library.state(np.full(k, 3), np.array([0.0, 0.0, 0.0, dt, 2 * dt])))
     np.testing.assert_array_equal(w, frames)
     assert np.array_equal(w[0], w[1]) and not np.array_equal(w[2], w[4])
