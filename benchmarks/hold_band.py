@@ -7,7 +7,10 @@ gives a short band of frames moving in and out. Per system, over every fifth poi
 grid, this prints the medians over the gestures of: the band's length (s); the wrist speed in the
 band from differences over 1, 3 and 6 frames (equal for smooth motion, smaller at longer lags for a
 zig-zag); and the net drift over the band (the distance between its first and last frame over its
-duration), which a wrist that goes out and comes back keeps small however fast it moves.
+duration), which a wrist that goes out and comes back keeps small however fast it moves; and the
+pointing reward r_pt over the band, its mean beside its best frame. The paper's accuracy is the best
+still frame, so a wrist that sweeps slowly through its reach scores the best direction it passes;
+the band's mean is what a still hold keeps.
 
     python benchmarks/hold_band.py gt_nn NAME=RUN_FOLDER ... [--stride 5] [--out FILE.json]
 """
@@ -21,13 +24,16 @@ import numpy as np
 import torch
 from common import write_json
 
+from motions.reward import pointing_reward
 from pointing_task.evaluation.naturalness import HOLD_BAND_M
 
 LAGS = (1, 3, 6)
 
 
-def band_measures(wrist: np.ndarray, fps: float) -> dict:
-    """The band's measures of one (T, 3) pointing-wrist trajectory (see the module docstring)."""
+def band_measures(wrist: np.ndarray, fps: float, elbow: np.ndarray | None = None,
+                  target: np.ndarray | None = None) -> dict:
+    """The band's measures of one (T, 3) pointing-wrist trajectory (see the module docstring); with the
+    elbow's trajectory and the target, also the band's mean and best r_pt."""
     d = np.linalg.norm(wrist - wrist[0], axis=1)
     band = np.flatnonzero(d >= d.max() - HOLD_BAND_M)
     out = {"band_s": len(band) / fps,
@@ -36,6 +42,9 @@ def band_measures(wrist: np.ndarray, fps: float) -> dict:
         speed = np.linalg.norm(wrist[lag:] - wrist[:-lag], axis=1) * fps / lag
         rows = band[band < len(speed)]
         out[f"speed_lag{lag}_mps"] = float(np.median(speed[rows])) if len(rows) else 0.0
+    if elbow is not None and target is not None:
+        reward = pointing_reward(elbow[band], wrist[band], np.asarray(target, dtype=np.float64)[None])
+        out["band_r_pt_mean"], out["band_r_pt_max"] = float(reward.mean()), float(reward.max())
     return out
 
 
@@ -55,11 +64,13 @@ def main(argv=None) -> int:
     for spec in args.systems:
         name, _, run = spec.partition("=")
         motions = load_system(name, **({"run": run} if run else {})).generate(grid)
-        rows = [band_measures(m.pointing_arm()[1], m.fps) for m in motions]
+        rows = [band_measures(m.pointing_arm()[1], m.fps, m.pointing_arm()[0], target)
+                for m, target in zip(motions, grid)]
         table[name] = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
         t = table[name]
         print(f"{name:12s} band {t['band_s']:.2f} s, speed in it " + " / ".join(
-            f"{t[f'speed_lag{lag}_mps']:.3f}" for lag in LAGS) + f" m/s (lags {LAGS}), net drift {t['drift_mps']:.3f} m/s")
+            f"{t[f'speed_lag{lag}_mps']:.3f}" for lag in LAGS) + f" m/s (lags {LAGS}), net drift {t['drift_mps']:.3f} m/s, r_pt in it {t['band_r_pt_mean']:.3f} mean, "
+              f"{t['band_r_pt_max']:.3f} best")
     if args.out:
         write_json(args.out, {"systems": args.systems, "grid_points": len(grid), "medians": table})
     return 0
