@@ -22,7 +22,6 @@ import sys
 
 import numpy as np
 import torch
-from common import write_json
 
 from motions.reward import pointing_reward
 from pointing_task.evaluation.naturalness import HOLD_BAND_M
@@ -72,6 +71,8 @@ def main(argv=None) -> int:
             f"{t[f'speed_lag{lag}_mps']:.3f}" for lag in LAGS) + f" m/s (lags {LAGS}), net drift {t['drift_mps']:.3f} m/s, r_pt in it {t['band_r_pt_mean']:.3f} mean, "
               f"{t['band_r_pt_max']:.3f} best")
     if args.out:
+        from common import write_json
+
         write_json(args.out, {"systems": args.systems, "grid_points": len(grid), "medians": table})
     return 0
 

@@ -560,3 +560,21 @@ def test_learning_milestones_by_hand(tmp_path):
     (tmp_path / "seed0" / "Pointing-K8-Cluster0-v0" / "config.yaml").write_text("task: Pointing-K8-Cluster0-v0")
     assert [name for name, _ in lm.task_records(tmp_path)] == ["seed0/Pointing-K8-Cluster3-v0"]  # the twin is left out
     assert lm.main([str(tmp_path / "seed0" / "Pointing-K8-Cluster0-v0")]) == 2  # nothing to read: one error, exit 2
+
+
+def test_hold_band_measures_the_band_and_its_aim_by_hand():
+    hb = _benchmark("hold_band")
+    fps = 10.0
+    # the wrist jumps 1 m up at frame 1 and stays: the band (within 5 cm of the reach) is frames 1–9
+    wrist = np.zeros((10, 3))
+    wrist[1:, 2] = 1.0
+    # forearm straight up on frames 1–4 (0° to a target far above), along +x on frames 5–9 (90°)
+    elbow = wrist - np.array([0.0, 0.0, 0.3])
+    elbow[5:] = wrist[5:] - np.array([0.3, 0.0, 0.0])
+    out = hb.band_measures(wrist, fps, elbow, np.array([0.0, 0.0, 101.0]))
+    assert out["band_s"] == pytest.approx(0.9) and out["drift_mps"] == pytest.approx(0.0)
+    assert all(out[f"speed_lag{lag}_mps"] == pytest.approx(0.0) for lag in hb.LAGS)
+    best, side = (np.e - 1) / np.e, (np.exp(0.5) - 1) / np.e  # θ̂ = 1 and 1/2
+    assert out["band_r_pt_max"] == pytest.approx(best, abs=1e-6)
+    assert out["band_r_pt_mean"] == pytest.approx((4 * best + 5 * side) / 9, abs=1e-6)
+    assert "band_r_pt_mean" not in hb.band_measures(wrist, fps)  # no elbow, no aim
