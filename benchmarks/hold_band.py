@@ -63,13 +63,13 @@ def main(argv=None) -> int:
     for spec in args.systems:
         name, _, run = spec.partition("=")
         motions = load_system(name, **({"run": run} if run else {})).generate(grid)
-        rows = [band_measures(m.pointing_arm()[1], m.fps, m.pointing_arm()[0], target)
-                for m, target in zip(motions, grid)]
+        rows = [band_measures(wrist, m.fps, elbow, target)
+                for m, target in zip(motions, grid) for elbow, wrist in [m.pointing_arm()]]
         table[name] = {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
         t = table[name]
-        print(f"{name:12s} band {t['band_s']:.2f} s, speed in it " + " / ".join(
-            f"{t[f'speed_lag{lag}_mps']:.3f}" for lag in LAGS) + f" m/s (lags {LAGS}), net drift {t['drift_mps']:.3f} m/s, r_pt in it {t['band_r_pt_mean']:.3f} mean, "
-              f"{t['band_r_pt_max']:.3f} best")
+        speeds = " / ".join(f"{t[f'speed_lag{lag}_mps']:.3f}" for lag in LAGS)
+        print(f"{name:12s} band {t['band_s']:.2f} s, speed in it {speeds} m/s (lags {LAGS}), net drift "
+              f"{t['drift_mps']:.3f} m/s, r_pt in it {t['band_r_pt_mean']:.3f} mean, {t['band_r_pt_max']:.3f} best")
     if args.out:
         from common import write_json
 
