@@ -34,6 +34,7 @@ DEFAULTS = {
     "input_noise_final": None,
     "validate_every": 0,
     "validation_targets": 64,
+    "validation_region_fraction": None,
     "init_from": None,
 }
 RUNNER_KEYS = {"num_steps_per_env", "save_interval"}
@@ -92,6 +93,7 @@ def experiment_model():
         "input_noise_final": (pydantic.confloat(ge=0.0, le=10.0) | None, ...),
         "validate_every": (pydantic.NonNegativeInt, ...),
         "validation_targets": (pydantic.PositiveInt, ...),
+        "validation_region_fraction": (pydantic.confloat(ge=0.0, le=1.0) | None, ...),
         "init_from": (str | None, ...)})
 
 

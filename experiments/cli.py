@@ -333,6 +333,19 @@ def cmd_ship(args: argparse.Namespace) -> None:
         print(f"shipped {path}")
 
 
+def cmd_revalidate(args: argparse.Namespace) -> None:
+    from experiments.revalidate import revalidate_run, revalidation_overrides
+
+    overrides = revalidation_overrides(args.set)
+    for folder, record in revalidate_run(args.run, overrides, progress=lambda line: print(line, flush=True)
+                                         if args.verbose else None).items():
+        best = next(r for r in record["candidates"] if r["iteration"] == record["kept_iteration"])
+        before = record["candidates"][0]  # the previous policy.pt
+        print(f"{folder}: kept iteration {record['previous_kept_iteration']} → {record['kept_iteration']} "
+              f"(score {before['score']:.4f} → {best['score']:.4f}, r_pt {before['mean_r_pt']:.4f} → "
+              f"{best['mean_r_pt']:.4f}; {len(record['candidates'])} candidates)", flush=True)
+
+
 def cmd_main(args: argparse.Namespace) -> None:
     from experiments.config import load_experiment
     from experiments.kinds import experiment_path, train_or_load, train_pooled, with_init_sources
@@ -496,6 +509,15 @@ def _add_run_commands(sub) -> None:
     p.add_argument("--video", help="also render an .mp4 or .gif")
     p.add_argument("--policy-run", help="a `pointing train` experiment folder (default: runs/<system>, else shipped)")
     p.set_defaults(func=cmd_point)
+
+    p = sub.add_parser("revalidate", help="choose a finished run's kept iterations again, under another "
+                       "validation, from its saved checkpoints")
+    p.add_argument("run", help="a task folder, an experiment's run folder or a multi-seed run (runs/<name>)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="validation_region_fraction=F (share of targets from the dispatch region), "
+                        "validation_targets=N")
+    p.add_argument("--verbose", action="store_true", help="print every candidate's score")
+    p.set_defaults(func=cmd_revalidate)
 
     p = sub.add_parser("ship", help="copy a run's inference files (config, train.json, policy.pt) to a folder")
     p.add_argument("run", help="experiment run folder (runs/<name>)")

@@ -21,6 +21,7 @@ Top-level keys (all optional except ``name``):
     input_noise_final: null     # the discriminator's instance noise decays linearly from amp_cfg.input_noise to this by the last iteration (null: fixed)
     validate_every: 0           # iterations between validations; the best is kept as policy.pt (0: the last)
     validation_targets: 64      # gestures per validation (experiments/validation.py)
+    validation_region_fraction: null  # share of them drawn uniformly from the policy's dispatch region (null: env.target_region_fraction's)
     init_from: null             # warm start: a trained policy's run folder (or a model_*.pt); its kept actor, critic and discriminator start every policy (null: from scratch)
 
 An unknown key at any level is an error that names it. ``--set a.b=value`` overrides (value parsed

@@ -13,6 +13,15 @@ speed is above :data:`PEAK_SPEED_LIMIT` × the fastest training clip's counts in
 (limit / peak), and one whose free arm travels more than :data:`FREE_ARM_LIMIT_M` likewise (limit /
 excursion): an iteration that points by jerking the arm up or waving the other one is not kept over
 a smooth, still one.
+
+``validation_region_fraction`` (an AMP experiment key) draws that share of the targets instead
+uniformly from the task's dispatch region: the test sampler's half-cylinder, restricted for a cluster
+policy to the points evaluation sends it. A cluster's clip targets crowd where its clips are, and the
+kept iteration of session 36's K8-1 policies pointed 6–11° off at the region's outer azimuths (the
+grid's az ±80° column) while its validation read 0.62 (docs/learner.md, session 37). The pool is
+seeded and its own: not the training pool's points, not the grid. Unset, the share is the training's
+``env.target_region_fraction``. ``pointing revalidate RUN`` applies another validation to a finished
+run's saved checkpoints (:mod:`experiments.revalidate`).
 """
 
 from __future__ import annotations
@@ -74,6 +83,17 @@ def validation_targets(clip_targets: np.ndarray, box_m: float, count: int, seed:
     return picks + rng.uniform(-box_m / 2, box_m / 2, picks.shape)
 
 
+def region_validation_targets(cfg, train_clips, count: int, seed: int) -> np.ndarray:
+    """(count, 3) targets uniform in the task's dispatch region (the half-cylinder of the paper's test
+    sampler, restricted for a cluster task to where evaluation sends its policy: ``validation_region_fraction``),
+    drawn without replacement from a seeded pool of its own (never the training pool's points, never
+    the evaluation grid)."""
+    from pointing_task.env import dispatch_region_targets
+
+    pool = dispatch_region_targets(cfg, train_clips, np.random.default_rng([seed, 16]))
+    return pool[np.random.default_rng([seed, 17]).choice(len(pool), count, replace=count > len(pool))]
+
+
 class GestureValidator:
     """The validation targets of a set of training clips and the score of gestures made for them.
 
@@ -100,10 +120,15 @@ class PolicyValidator(GestureValidator):
         self.env = make_vec_env(task_id, count, seed=exp["seed"] + 1, **exp["env"])
         clips = load_dataset(exp["env"].get("dataset") or DEFAULT_DATASET).split("train")
         super().__init__(self.env.library.targets, self.env.cfg.target_box_m, count, exp["seed"] + 1, clips)
-        region = int(round(self.env.cfg.target_region_fraction * count))
-        if region:  # the share of training targets drawn from the dispatch region, drawn from it here too
-            pool = self.env._region_targets
-            self.targets[:region] = pool[np.random.default_rng([exp["seed"] + 1, 15]).choice(len(pool), region)]
+        share = exp.get("validation_region_fraction")
+        if share is None:  # as many as training draws from the dispatch region, drawn from its pool
+            region = int(round(self.env.cfg.target_region_fraction * count))
+            if region:
+                pool = self.env._region_targets
+                self.targets[:region] = pool[np.random.default_rng([exp["seed"] + 1, 15]).choice(len(pool), region)]
+        elif round(share * count):
+            self.targets[:round(share * count)] = region_validation_targets(self.env.cfg, clips, round(share * count),
+                                                                           exp["seed"] + 1)
 
     def __call__(self, runner) -> dict:
         from pointing_task.evaluation.policy import rollout_motions

@@ -153,6 +153,22 @@ _BAD_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, muj
                                          mujoco.mjtWarning.mjWARN_BADQACC)])
 
 
+def dispatch_region_targets(cfg: PointingEnvCfg, train, rng: np.random.Generator,
+                            pool: int = REGION_POOL) -> np.ndarray:
+    """Targets uniform in a task's dispatch region: ``pool`` points of the training targets'
+    half-cylinder (the paper's test sampler), of which a cluster task keeps those whose nearest training
+    target is in its cluster, which is where evaluation sends its policy. ``train``: the training clips."""
+    from pointing_task.evaluation.accuracy import cylinder_ranges, sample_cylinder
+
+    all_targets = np.array([c.target for c in train], dtype=np.float64)
+    points = sample_cylinder(pool, cylinder_ranges(all_targets), rng)
+    if cfg.cluster is not None:
+        points = points[load_clusters(cfg.dataset).nearest_cluster(points, cfg.num_clusters) == cfg.cluster]
+    if len(points) == 0:
+        raise ValueError(f"cluster {cfg.cluster} of {cfg.num_clusters} has no dispatch region in the half-cylinder")
+    return validate_targets(points)
+
+
 class Transition(NamedTuple):
     """What one control step did, before any reset (numpy, one row per env)."""
 
@@ -400,16 +416,8 @@ class PointingVecEnv(VecEnv):
         (:attr:`PointingEnvCfg.target_region_fraction`) and each one's clip; empty arrays without it."""
         if cfg.target_region_fraction <= 0:
             return np.empty((0, 3)), np.empty(0, dtype=np.int64)
-        from pointing_task.evaluation.accuracy import cylinder_ranges, sample_cylinder
-
-        all_targets = np.array([c.target for c in train], dtype=np.float64)
-        pool = sample_cylinder(REGION_POOL, cylinder_ranges(all_targets), np.random.default_rng([cfg.seed, 15]))
-        if cfg.cluster is not None:
-            labels = load_clusters(cfg.dataset).nearest_cluster(pool, cfg.num_clusters)
-            pool = pool[labels == cfg.cluster]
-        if len(pool) == 0:
-            raise ValueError(f"cluster {cfg.cluster} of {cfg.num_clusters} has no dispatch region in the half-cylinder")
-        return validate_targets(pool), self.nearest_clip(pool)
+        pool = dispatch_region_targets(cfg, train, np.random.default_rng([cfg.seed, 15]))
+        return pool, self.nearest_clip(pool)
 
     def nearest_clip(self, targets: np.ndarray) -> np.ndarray:
         """(N, 3) world targets → (N,) index of the task clip with the nearest target among the clips

@@ -490,3 +490,86 @@ def test_main_train_adds_what_a_variant_starts_from_before_it():
     assert with_init_sources([base], load_experiment) == ([base], [])  # nothing to add; a path is not an experiment name
     k8["init_from"] = "/runs/x/Pointing-All-v0"
     assert with_init_sources([k8], load_experiment) == ([k8], [])
+
+
+def test_region_validation_targets_lie_where_evaluation_sends_the_policy():
+    """validation_region_fraction's targets: seeded, inside the half-cylinder of the training targets,
+    and for a cluster task only where the nearest training target is in its cluster."""
+    from experiments.validation import region_validation_targets
+    from motions.dataset import load_dataset
+    from pointing_task.clusters import load_clusters
+    from pointing_task.evaluation.accuracy import cylinder_ranges
+    from pointing_task.registry import make_env_cfg
+
+    train = load_dataset().split("train")
+    cfg = make_env_cfg("Pointing-K8-Cluster1-v0")
+    t = region_validation_targets(cfg, train, 50, seed=3)
+    assert t.shape == (50, 3) and len(np.unique(t, axis=0)) == 50
+    np.testing.assert_array_equal(t, region_validation_targets(cfg, train, 50, seed=3))
+    assert not np.allclose(t, region_validation_targets(cfg, train, 50, seed=4))
+    assert (load_clusters(cfg.dataset).nearest_cluster(t, 8) == 1).all()
+    r = cylinder_ranges(np.array([c.target for c in train]))
+    az, rad = np.degrees(np.arctan2(t[:, 1], t[:, 0])), np.hypot(t[:, 0], t[:, 1])
+    assert (r["azimuth_deg"][0] <= az).all() and (az <= r["azimuth_deg"][1]).all()
+    assert (r["radius_m"][0] <= rad).all() and (rad <= r["radius_m"][1]).all()
+    assert (r["height_m"][0] <= t[:, 2]).all() and (t[:, 2] <= r["height_m"][1]).all()
+
+
+def test_policy_validator_draws_its_region_share_and_keeps_the_rest_in_the_box(smoke_runs):
+    import yaml
+
+    from experiments.validation import PolicyValidator
+
+    exp = yaml.safe_load((smoke_runs["first"] / "Pointing-All-v0" / "config.yaml").read_text())["experiment"]
+    box = PolicyValidator("Pointing-All-v0", exp, 8).targets
+    half = PolicyValidator("Pointing-All-v0", {**exp, "validation_region_fraction": 0.5}, 8).targets
+    np.testing.assert_array_equal(half[4:], box[4:])  # the box targets stay; the first half is the region's
+    clip = PolicyValidator("Pointing-All-v0", exp, 8).env.library.targets
+    near = np.linalg.norm(half[:4, None] - clip[None], axis=-1).min(axis=1)
+    assert (np.linalg.norm(box[:, None] - clip[None], axis=-1).min(axis=1) <= 0.1 * np.sqrt(3) + 1e-9).all()
+    assert near.max() > 0.1 * np.sqrt(3)  # some region target lies outside every clip's box
+
+
+def test_revalidate_keeps_the_best_checkpoint_under_the_new_validation(smoke_runs, tmp_path):
+    """`pointing revalidate RUN --set validation_region_fraction=1`: every checkpoint and the old
+    policy.pt scored on region targets, the best becomes policy.pt, and train.json and config.yaml say so."""
+    import shutil
+
+    import yaml
+
+    run = tmp_path / "smoke"
+    shutil.copytree(smoke_runs["first"], run)
+    task = run / "Pointing-All-v0"
+    before = json.loads((task / "train.json").read_text())
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "revalidate", str(run), "--set",
+                        "validation_region_fraction=1", "--set", "validation_targets=6"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    facts = json.loads((task / "train.json").read_text())
+    record = facts["revalidation"]
+    rows = record["candidates"]
+    assert [c["file"] for c in rows] == ["policy.pt"] + [p.name for p in sorted(task.glob("model_*.pt"))]
+    assert rows[0]["iteration"] == before["kept_iteration"] == record["previous_kept_iteration"]
+    best = max(rows, key=lambda c: c["score"])
+    assert facts["kept_iteration"] == record["kept_iteration"] == best["iteration"]
+    assert facts["kept"]["score"] == best["score"] and "amp_acc_policy" in facts["kept"]
+    assert facts["validations"] == before["validations"]  # the training's own history stays
+    assert record["validation_region_fraction"] == 1 and record["validation_targets"] == 6
+    exp = yaml.safe_load((task / "config.yaml").read_text())["experiment"]
+    assert exp["validation_region_fraction"] == 1 and exp["validation_targets"] == 6
+    kept = torch.load(task / "policy.pt", weights_only=False)
+    source = torch.load(task / best["file"], weights_only=False)["actor_state_dict"]
+    assert kept["iter"] == best["iteration"]
+    for name, value in source.items():
+        assert torch.equal(kept["actor_state_dict"][name], value), name
+    assert f"kept iteration {before['kept_iteration']} → {best['iteration']}" in r.stdout
+    # only validation keys change; a shipped folder (no checkpoints) is refused, one line each
+    for args in (["--set", "seed=3"], ["--set", "validation_region_fraction=1.5"]):
+        r = subprocess.run([sys.executable, "-m", "experiments.cli", "revalidate", str(run), *args],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 2 and r.stderr.startswith("pointing: error:") and len(r.stderr.splitlines()) == 1
+    for p in task.glob("model_*.pt"):
+        p.unlink()
+    r = subprocess.run([sys.executable, "-m", "experiments.cli", "revalidate", str(run), "--set",
+                        "validation_region_fraction=1"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "no model_<it>.pt checkpoints" in r.stderr
