@@ -5,6 +5,8 @@ name: amp_pfnn_8
 clusters: 8
 mirror_clusters: true       # session 16: the 8 clusters are 4 mirror pairs; one policy each, its twin gets it mirrored (docs/learner.md)
 iterations: 2000            # session 16: with half the policies, twice the iterations each for the same compute (recipe: 1000)
+validation_region_fraction: 1.0  # session 37: validate on 256 targets uniform in each policy's dispatch region, not its clips' boxes (grid r_pt 0.618 → 0.622, Fréchet 1.80× → 1.64× GT-NN's; docs/learner.md)
+validation_targets: 256
 action_std_final: 0.01      # session 26: the action noise decays from 0.1 to 0.01 over training (docs/learner.md)
 algorithm:
   amp_cfg:

@@ -64,9 +64,10 @@ experiment:
   action_std_final: 0.01
   input_noise_final: null
   validate_every: 50
-  validation_targets: 64
+  validation_targets: 256
   init_from: null
   model: amp
+  validation_region_fraction: 1
 task: Pointing-K8-Cluster3-v0
 train_cfg:
   num_steps_per_env: 16
