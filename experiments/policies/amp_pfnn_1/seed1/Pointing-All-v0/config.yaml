@@ -19,11 +19,13 @@ experiment:
     mirror_left: true
     rest_settle_sigma_m: 0.1
     free_arm_weight: 40.0
-    aim_sigma_deg: 3.0
+    aim_sigma_deg: 6
     overspeed_weight: 0.25
-    action_filter: 0
-    nthread: 1
     start_ramp_s: 0.3
+    nthread: 1
+    hold_still_phase: true
+    pace_by_clip: true
+    rest_progress_own: true
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -63,6 +65,7 @@ experiment:
   input_noise_final: null
   validate_every: 50
   validation_targets: 64
+  init_from: null
   model: amp
 task: Pointing-All-v0
 train_cfg:
@@ -114,22 +117,25 @@ env_cfg:
   target_region_fraction: 0.0
   phase_input: true
   segment_phase: false
+  hold_still_phase: true
   hand_input: true
   mirror_left: true
   aim_input: true
   disc_target_input: false
+  amp_steps: 2
   goal_gate: cap_latch
   rest_sigma_m: 0.25
   rest_after_point: true
   rest_after_raise: false
-  pace_by_clip: false
+  pace_by_clip: true
   rest_progress: true
+  rest_progress_own: true
   rest_settle_sigma_m: 0.1
   rest_before_raise: false
   trim_lead_in: true
   lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
-  aim_sigma_deg: 3.0
+  aim_sigma_deg: 6
   aim_in_hold: false
   episode_margin_s: 0.5
   random_start_fraction: 0.5
@@ -139,7 +145,7 @@ env_cfg:
   action_offset: rest
   action_scale: 1.5
   action_rate_weight: 0.15
-  action_filter: 0
+  action_filter: 0.0
   start_ramp_s: 0.3
   overspeed_weight: 0.25
   overaccel_weight: 0.0
