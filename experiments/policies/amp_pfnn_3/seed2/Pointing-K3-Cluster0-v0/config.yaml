@@ -18,11 +18,14 @@ experiment:
     random_start_fraction: 0.5
     mirror_left: true
     free_arm_weight: 40.0
-    aim_sigma_deg: 3.0
+    aim_sigma_deg: 6
     start_ramp_s: 0.3
     overaccel_weight: 0.001
     rest_settle_sigma_m: 0.1
     nthread: 1
+    hold_still_phase: true
+    pace_by_clip: true
+    rest_progress_own: true
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -61,7 +64,9 @@ experiment:
   action_std_final: 0.01
   input_noise_final: null
   validate_every: 50
-  validation_targets: 64
+  validation_targets: 256
+  validation_region_fraction: 1
+  init_from: null
   model: amp
 task: Pointing-K3-Cluster0-v0
 train_cfg:
@@ -113,22 +118,25 @@ env_cfg:
   target_region_fraction: 0.0
   phase_input: true
   segment_phase: false
+  hold_still_phase: true
   hand_input: true
   mirror_left: true
   aim_input: true
   disc_target_input: false
+  amp_steps: 2
   goal_gate: cap_latch
   rest_sigma_m: 0.25
   rest_after_point: true
   rest_after_raise: false
-  pace_by_clip: false
+  pace_by_clip: true
   rest_progress: true
+  rest_progress_own: true
   rest_settle_sigma_m: 0.1
   rest_before_raise: false
   trim_lead_in: true
   lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
-  aim_sigma_deg: 3.0
+  aim_sigma_deg: 6
   aim_in_hold: false
   episode_margin_s: 0.5
   random_start_fraction: 0.5
