@@ -54,9 +54,9 @@ def revalidation_overrides(pairs: list[str]) -> dict:
 
     fields = experiment_model().model_fields
     for key, value in out.items():  # against the experiment schema's type of the key
+        kind, rules = fields[key].annotation, fields[key].metadata
         try:
-            kind = fields[key].annotation
-            pydantic.TypeAdapter(Annotated[kind, *fields[key].metadata] if fields[key].metadata else kind).validate_python(value)
+            pydantic.TypeAdapter(Annotated[kind, *rules] if rules else kind).validate_python(value)
         except pydantic.ValidationError as e:
             raise ExperimentError(f"--set {key}={value!r}: {e.errors()[0]['msg']}") from None
     return out
@@ -117,11 +117,11 @@ def revalidate_task(folder: Path, overrides: dict, progress: Callable[[str], Non
     state = torch.load(folder / best["file"], weights_only=False, map_location="cpu")["actor_state_dict"]
     before = [v for v in facts.get("validations", []) if v["iteration"] <= best["iteration"]]
     disc = {k: v for k, v in (before[-1] if before else {}).items() if k.startswith("amp_")}
-    record = {**{k: exp[k] for k in KEYS}, "previous_kept_iteration": previous,
+    record = {**{k: exp.get(k) for k in KEYS}, "previous_kept_iteration": previous,
               "kept_iteration": best["iteration"], "candidates": rows}
     kept = {k: v for k, v in best.items() if k != "file"}
     facts = {**facts, "kept_iteration": best["iteration"], "kept": {**kept, **disc}, "revalidation": record}
-    config = {**config, "experiment": {**config["experiment"], **{k: exp[k] for k in KEYS}}}
+    config = {**config, "experiment": {**config["experiment"], **{k: exp.get(k) for k in KEYS}}}
     _write_actor(folder / POLICY_FILE, state, best["iteration"])
     atomic_write_bytes(folder / "config.yaml", yaml.safe_dump(config, sort_keys=False).encode())
     atomic_write_bytes(folder / "train.json", (json.dumps(facts, indent=1) + "\n").encode())
