@@ -20,7 +20,6 @@ written atomically; a run interrupted between two files is made whole by running
 
 from __future__ import annotations
 
-import copy
 import json
 from pathlib import Path
 from typing import Callable
@@ -29,10 +28,10 @@ import torch
 import yaml
 
 from experiments.errors import ExperimentError
+from pointing_task.run_folder import POLICY_FILE
 
 KEYS = ("validation_targets", "validation_region_fraction")
 """The experiment keys a revalidation may change: which targets validate, and how many."""
-POLICY_FILE = "policy.pt"
 
 
 def revalidation_overrides(pairs: list[str]) -> dict:
@@ -82,14 +81,15 @@ def task_folders(run: str | Path) -> list[Path]:
     return [f for f in folders if "mirror_of" not in yaml.safe_load((f / "config.yaml").read_text())]
 
 
-def _candidates(folder: Path) -> list[tuple[str, Path]]:
+def _candidates(folder: Path, kept_iteration: int) -> list[tuple[int, Path]]:
+    """(iteration, file) of the current policy.pt, then of every saved checkpoint."""
     from pointing_task.evaluation.policy import checkpoint_iteration, model_checkpoints
 
     ckpts = model_checkpoints(folder)
     if not ckpts:
         raise ExperimentError(f"{folder}: no model_<it>.pt checkpoints to choose from (a shipped folder keeps "
                               "only policy.pt; revalidate the training's run folder)")
-    return [("kept", folder / POLICY_FILE)] + [(str(checkpoint_iteration(c)), c) for c in ckpts]
+    return [(kept_iteration, folder / POLICY_FILE)] + [(checkpoint_iteration(c), c) for c in ckpts]
 
 
 def revalidate_task(folder: Path, overrides: dict, progress: Callable[[str], None] | None = None) -> dict:
@@ -101,15 +101,15 @@ def revalidate_task(folder: Path, overrides: dict, progress: Callable[[str], Non
 
     config = yaml.safe_load((folder / "config.yaml").read_text())
     facts = json.loads((folder / "train.json").read_text())
-    exp = {**copy.deepcopy(config["experiment"]), **overrides}
+    exp = {**config["experiment"], **overrides}
+    settings = {k: exp.get(k) for k in KEYS}
     torch.set_num_threads(1)
     validator = PolicyValidator(config["task"], exp, exp["validation_targets"])
     previous = int(torch.load(folder / POLICY_FILE, weights_only=False, map_location="cpu")["iter"])
     rows = []
-    for name, path in _candidates(folder):
+    for iteration, path in _candidates(folder, previous):
         policy = load_actor(folder, validator.env, path)
         scores = validator.score(rollout_motions(policy, validator.env, validator.targets))
-        iteration = previous if name == "kept" else int(name)
         rows.append({"iteration": iteration, "file": path.name, **scores})
         if progress is not None:
             progress(f"{folder.name} {path.name}: score {scores['score']:.4f}, r_pt {scores['mean_r_pt']:.4f}")
@@ -117,11 +117,11 @@ def revalidate_task(folder: Path, overrides: dict, progress: Callable[[str], Non
     state = torch.load(folder / best["file"], weights_only=False, map_location="cpu")["actor_state_dict"]
     before = [v for v in facts.get("validations", []) if v["iteration"] <= best["iteration"]]
     disc = {k: v for k, v in (before[-1] if before else {}).items() if k.startswith("amp_")}
-    record = {**{k: exp.get(k) for k in KEYS}, "previous_kept_iteration": previous,
+    record = {**settings, "previous_kept_iteration": previous,
               "kept_iteration": best["iteration"], "candidates": rows}
     kept = {k: v for k, v in best.items() if k != "file"}
     facts = {**facts, "kept_iteration": best["iteration"], "kept": {**kept, **disc}, "revalidation": record}
-    config = {**config, "experiment": {**config["experiment"], **{k: exp.get(k) for k in KEYS}}}
+    config = {**config, "experiment": {**config["experiment"], **settings}}
     _write_actor(folder / POLICY_FILE, state, best["iteration"])
     atomic_write_bytes(folder / "config.yaml", yaml.safe_dump(config, sort_keys=False).encode())
     atomic_write_bytes(folder / "train.json", (json.dumps(facts, indent=1) + "\n").encode())

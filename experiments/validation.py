@@ -121,14 +121,13 @@ class PolicyValidator(GestureValidator):
         clips = load_dataset(exp["env"].get("dataset") or DEFAULT_DATASET).split("train")
         super().__init__(self.env.library.targets, self.env.cfg.target_box_m, count, exp["seed"] + 1, clips)
         share = exp.get("validation_region_fraction")
-        if share is None:  # as many as training draws from the dispatch region, drawn from its pool
-            region = int(round(self.env.cfg.target_region_fraction * count))
-            if region:
-                pool = self.env._region_targets
-                self.targets[:region] = pool[np.random.default_rng([exp["seed"] + 1, 15]).choice(len(pool), region)]
-        elif round(share * count):
-            self.targets[:round(share * count)] = region_validation_targets(self.env.cfg, clips, round(share * count),
-                                                                           exp["seed"] + 1)
+        training_share = share is None  # as many as training draws from the dispatch region, from its pool
+        region = int(round((self.env.cfg.target_region_fraction if training_share else share) * count))
+        if region and training_share:
+            pool = self.env._region_targets
+            self.targets[:region] = pool[np.random.default_rng([exp["seed"] + 1, 15]).choice(len(pool), region)]
+        elif region:
+            self.targets[:region] = region_validation_targets(self.env.cfg, clips, region, exp["seed"] + 1)
 
     def __call__(self, runner) -> dict:
         from pointing_task.evaluation.policy import rollout_motions

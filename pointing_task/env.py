@@ -153,15 +153,14 @@ _BAD_WARNINGS = np.array([int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, muj
                                          mujoco.mjtWarning.mjWARN_BADQACC)])
 
 
-def dispatch_region_targets(cfg: PointingEnvCfg, train, rng: np.random.Generator,
-                            pool: int = REGION_POOL) -> np.ndarray:
-    """Targets uniform in a task's dispatch region: ``pool`` points of the training targets'
+def dispatch_region_targets(cfg: PointingEnvCfg, train, rng: np.random.Generator) -> np.ndarray:
+    """Targets uniform in a task's dispatch region: :data:`REGION_POOL` points of the training targets'
     half-cylinder (the paper's test sampler), of which a cluster task keeps those whose nearest training
     target is in its cluster, which is where evaluation sends its policy. ``train``: the training clips."""
     from pointing_task.evaluation.accuracy import cylinder_ranges, sample_cylinder
 
     all_targets = np.array([c.target for c in train], dtype=np.float64)
-    points = sample_cylinder(pool, cylinder_ranges(all_targets), rng)
+    points = sample_cylinder(REGION_POOL, cylinder_ranges(all_targets), rng)
     if cfg.cluster is not None:
         points = points[load_clusters(cfg.dataset).nearest_cluster(points, cfg.num_clusters) == cfg.cluster]
     if len(points) == 0:
