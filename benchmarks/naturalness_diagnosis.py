@@ -18,7 +18,10 @@ compared with those clips:
 * per stage of the gesture (``stages``): each window labelled by its centre frame, from the pointing
   wrist's distance to where it started (rest before the raise: under 5 cm; the raise; the hold:
   within ``HOLD_BAND_M`` of the farthest reach; the retraction; rest after it), the share of the
-  windows in that stage and the Fréchet distance of the system's windows there to the clips' there.
+  windows in that stage and the Fréchet distance of the system's windows there to the clips' there;
+* the way back (``way_back``): per gesture, the seconds from the last frame of the hold band to the
+  first at which the pointing wrist is within ``WAY_BACK_M`` of where it started (medians), beside the
+  clips': a gesture that sags out of its hold and then drops reads late at 50 cm and on time at 5 cm.
 
 Systems are names (``gt_nn``, ``amp_pfnn_8``, ...) or ``LABEL=RUN`` for a run folder (a shipped seed
 folder, a ``pointing train`` output).
@@ -62,6 +65,27 @@ def cut(motion, frames: int):
 
 
 STAGES = ("rest before", "raise", "hold", "retraction", "rest after")
+WAY_BACK_M = (0.5, 0.3, 0.2, 0.1, 0.05)
+"""Distances from the start (m) at which :func:`way_back` times the retraction."""
+
+
+def way_back(motions) -> dict:
+    """Median seconds from the hold band's last frame to the first frame within each of
+    :data:`WAY_BACK_M` of the pointing wrist's start (NaN-free: gestures that never get there are left
+    out of that median, and counted in ``never``)."""
+    from pointing_task.evaluation import naturalness as nat
+
+    rows = []
+    for m in motions:
+        wrist = m.keypoint(f"{m.hand}_wrist")
+        d = np.linalg.norm(wrist - wrist[0], axis=1)
+        last = np.flatnonzero(d >= d.max() - nat.HOLD_BAND_M)[-1]
+        rows.append([(np.flatnonzero(d[last:] < r)[:1] / m.fps).tolist() for r in WAY_BACK_M])
+    out = {}
+    for k, r in enumerate(WAY_BACK_M):
+        times = [row[k][0] for row in rows if row[k]]
+        out[f"{r:g}"] = {"median_s": float(np.median(times)) if times else None, "never": len(rows) - len(times)}
+    return out
 
 
 def window_stages(motion) -> np.ndarray:
@@ -135,6 +159,7 @@ def diagnose(motions, gt_motions, delays, spans_s=None) -> dict:
             "groups": groups, "traces_system_clips": traces, "same_span_frechet_distance": same_span,
             "duration_s": float(np.mean([(len(m.keypoints) - 1) / m.fps for m in motions])),
             "per_keypoint": per_keypoint, "stages": stage_split(motions, gt_motions, feats, gt),
+            "way_back": way_back(motions), "clips_way_back": way_back(gt_motions),
             "delayed": {f"{d:g}": timing([delayed(m, d) for m in motions]) for d in [0.0, *delays]}}
 
 
@@ -174,6 +199,9 @@ def main(argv=None) -> int:
         print("    stages (share / clips' share, Fréchet): " + ", ".join(
             f"{k} {v['share']:.2f} / {v['clips_share']:.2f}, "
             + ("–" if v["frechet_distance"] is None else f"{v['frechet_distance']:.3f}") for k, v in r["stages"].items()))
+        print("    way back, s from the hold's end to within " + ", ".join(
+            f"{k} m: {'–' if v['median_s'] is None else format(v['median_s'], '.2f')} (clips "
+            f"{r['clips_way_back'][k]['median_s']:.2f})" for k, v in r["way_back"].items()))
         for d, t in r["delayed"].items():
             print(f"    start {d} s later: Fréchet {t['frechet_distance']:.3f}, onset {t['raise_onset_median_s']:.2f} s, "
                   f"speed-profile r {t['speed_profile_r']:+.2f}")

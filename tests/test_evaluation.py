@@ -484,6 +484,26 @@ def test_naturalness_diagnosis_labels_each_window_by_the_gestures_stage():
     assert diag.stage_split([motion], [motion], feats, feats) == split
 
 
+def test_naturalness_diagnosis_times_the_way_back_from_the_hold_by_hand():
+    diag = _benchmark("naturalness_diagnosis")
+    fps = 30.0
+    # held at 0.6 m to frame 60, then down 0.04 m a frame to 0 at frame 75: the hold band (within 5 cm
+    # of the reach) ends at frame 61 (0.56 m); below 0.5 m at frame 63 (0.48), below 0.3 at 68 (0.28),
+    # below 0.1 at 73 (0.08), below 5 cm at 74 (0.04)
+    back = _vertical(91, fps, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.6, 0.0])
+    # the same raise, sagging to 0.32 m (0.0187 m a frame) and staying there: its band ends at frame
+    # 62 (0.563 m), below 0.5 m at frame 66 (0.488); never within 0.3 m of the start
+    sag = _vertical(91, fps, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.6, 0.32])
+    motions = [Motion(x[:, None, :], ("right_wrist",), fps, "right", None) for x in (back, sag)]
+    one = diag.way_back(motions[:1])
+    assert one["0.5"]["median_s"] == pytest.approx(2 / fps) and one["0.3"]["median_s"] == pytest.approx(7 / fps)
+    assert one["0.1"]["median_s"] == pytest.approx(12 / fps) and one["0.05"]["median_s"] == pytest.approx(13 / fps)
+    both = diag.way_back(motions)
+    assert both["0.5"] == {"median_s": pytest.approx((2 / fps + 4 / fps) / 2), "never": 0}
+    assert both["0.3"] == {"median_s": pytest.approx(7 / fps), "never": 1}
+    assert both["0.05"]["never"] == 1
+
+
 def test_cluster_breakdown_splits_the_grid_by_cluster_by_hand(tmp_path):
     import json
 
