@@ -272,6 +272,14 @@ class PointingEnvCfg:
     one control step (``PointingEnv.wrist_speed_limit_mps``). Ours (session 19): the one-policy
     variant's seeds raise at up to 1.5× the clips' fastest in the first 0.3 s, beyond what the
     discriminator stops; no clip moves faster, so a clip-like gesture pays nothing. 0: off."""
+    retract_overspeed_weight: float = 0.0
+    """> 0: after the clip's hold (clip time after the step past its hold's end), subtract this ×
+    max(0, v − v_back)² (v in m/s) from r_G, where v is the pointing wrist's speed over the control
+    step and v_back the fastest the task's clips' pointing wrists move over one control step after
+    their hold (``PointingEnv.retract_speed_limit_mps``; ~1.6 m/s on the shipped clips, against ~2.1 on
+    the raise, which ``overspeed_weight``'s limit is). Ours (session 38): the one-policy variants drop
+    the arm at a median peak of 2.06 m/s, faster than any clip goes back, and their way back is where
+    their Fréchet distance is (``benchmarks/naturalness_diagnosis.py``). 0: off."""
     overaccel_weight: float = 0.0
     """> 0: subtract this × max(0, α − α_clips)² (α in m/s²) from r_G, where α is the change of the
     pointing wrist's velocity over the control step, per second, and α_clips the largest any of the
@@ -386,6 +394,8 @@ class PointingEnvCfg:
             bad("start_ramp_s", "must be in [0, 2] seconds")
         if not (0.0 <= self.overspeed_weight < math.inf):
             bad("overspeed_weight", "must be a finite number ≥ 0")
+        if not (0.0 <= self.retract_overspeed_weight < math.inf):
+            bad("retract_overspeed_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.overaccel_weight < math.inf):
             bad("overaccel_weight", "must be a finite number ≥ 0")
         if not (0.0 <= self.hold_still_weight < math.inf):

@@ -105,15 +105,17 @@ def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
     return np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
 
 
-def _control_step_speed(clip, control_hz: float, hold: bool = False) -> float:
+def _control_step_speed(clip, control_hz: float, hold: bool = False, after_hold: bool = False) -> float:
     """The fastest the clip's pointing wrist moves over one control step (1/control_hz s), m/s:
     forward differences at the control rate (as the evaluation measures it). ``hold``: only the steps
-    that start and end within the clip's hold (its ``phase_bounds[1]`` to ``[2]``)."""
+    that start and end within the clip's hold (its ``phase_bounds[1]`` to ``[2]``); ``after_hold``:
+    only those that start at or after the hold's end (the way back and the rest after it)."""
     x = _control_rate_wrist(clip, control_hz)
-    if hold:
+    if hold or after_hold:
         step = clip.fps / control_hz
         t = np.arange(len(x)) * step  # the control-rate samples' clip frames
-        x = x[(t >= clip.phase_bounds[1]) & (t <= clip.phase_bounds[2])]
+        keep = (t >= clip.phase_bounds[1]) & (t <= clip.phase_bounds[2]) if hold else t >= clip.phase_bounds[2]
+        x = x[keep]
     return float(np.linalg.norm(np.diff(x, axis=0), axis=1).max() * control_hz) if len(x) > 1 else 0.0
 
 
@@ -270,6 +272,10 @@ class PointingVecEnv(VecEnv):
         self.hold_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, hold=True) for c in self.library.clips)
         """The fastest any of the task's clips moves its pointing wrist over one control step within
         its hold, m/s (``hold_still_weight``)."""
+        self.retract_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, after_hold=True)
+                                           for c in self.library.clips)
+        """The fastest any of the task's clips moves its pointing wrist over one control step after its
+        hold, m/s (``retract_overspeed_weight``)."""
         self._pace = _pace_table(self.library.clips) if cfg.pace_by_clip else np.zeros((len(self.library.clips), 0))
         self.hold_sag_limit_m = max(_hold_sag(c) for c in self.library.clips)
         """The farthest any of the task's clips lets its pointing wrist fall back within its hold from
@@ -360,6 +366,7 @@ class PointingVecEnv(VecEnv):
         self._action_rate = np.zeros(n)
         self._wrist_velocity = np.zeros((n, 3))  # the pointing wrist's over the last control step (overaccel)
         self._overspeed = np.zeros(n)
+        self._retract_overspeed = np.zeros(n)
         self._hold_excess = np.zeros(n)
         self._hold_reach = np.zeros(n)  # farthest the pointing wrist has been from rest in this hold (hold_sag_weight)
         self._hold_sag = np.zeros(n)
@@ -564,7 +571,8 @@ class PointingVecEnv(VecEnv):
         if cfg.mirror_left:  # the policy acted in the mirrored frame of its left-hand episodes
             rows = np.flatnonzero(~self._clip_right[self._clip])
             a[rows] = mirror_actions(a[rows], self._act_offset, self._act_scale, *self._act_mirror, cfg.action_clip)
-        moves = cfg.overspeed_weight > 0 or cfg.overaccel_weight > 0 or cfg.hold_still_weight > 0
+        moves = (cfg.overspeed_weight > 0 or cfg.overaccel_weight > 0 or cfg.hold_still_weight > 0
+                 or cfg.retract_overspeed_weight > 0)
         if moves:  # the pointing wrist before the step (site_xpos is current; no reset until after it)
             wrist_site = self._wrist[self._clip_right[self._clip].astype(np.int64)]
             wrist_before = self._site_xpos[self._all_rows, wrist_site]
@@ -602,6 +610,11 @@ class PointingVecEnv(VecEnv):
             if cfg.overspeed_weight > 0:
                 self._overspeed = np.maximum(np.linalg.norm(velocity, axis=1) - self.wrist_speed_limit_mps, 0.0)
                 o["goal"] -= np.where(blown, 0.0, cfg.overspeed_weight * self._overspeed ** 2)
+            if cfg.retract_overspeed_weight > 0:  # after the clip's hold: no faster than any clip goes back
+                back = self._time > self._hold[2][self._clip]
+                self._retract_overspeed = np.where(back, np.maximum(
+                    np.linalg.norm(velocity, axis=1) - self.retract_speed_limit_mps, 0.0), 0.0)
+                o["goal"] -= np.where(blown, 0.0, cfg.retract_overspeed_weight * self._retract_overspeed ** 2)
             if cfg.overaccel_weight > 0:
                 accel = np.linalg.norm(velocity - self._wrist_velocity, axis=1) / self.step_dt
                 self._overaccel = np.maximum(accel - self.wrist_accel_limit_mps2, 0.0)
@@ -668,6 +681,8 @@ class PointingVecEnv(VecEnv):
                "/env/falls": float(stats.falls), "/env/action_rate": float(self._action_rate.mean())}
         if self.cfg.overspeed_weight > 0:
             log["/env/overspeed_mps"] = float(self._overspeed.mean())
+        if self.cfg.retract_overspeed_weight > 0:
+            log["/env/retract_overspeed_mps"] = float(self._retract_overspeed.mean())
         if self.cfg.hold_still_weight > 0:
             log["/env/hold_excess_mps"] = float(self._hold_excess.mean())
         if self.cfg.hold_sag_weight > 0:

@@ -231,6 +231,41 @@ def test_overspeed_penalty_by_hand():
         torch.testing.assert_close(still.step(zero)[1], plain.step(zero)[1])
 
 
+def test_retract_overspeed_penalty_by_hand():
+    cfg = {**REST, "random_start_fraction": 1.0}
+    base = make_vec_env("Pointing-All-v0", 8, seed=4, **cfg)
+    back = make_vec_env("Pointing-All-v0", 8, seed=4, retract_overspeed_weight=0.5, **cfg)
+    limits = []
+    for c in back.library.clips:  # the limit: the clips' fastest control step from their hold's end on
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        step = int(round(c.fps / back.cfg.control_hz))
+        frames = np.arange(0, len(w), step)
+        after = frames[frames >= c.phase_bounds[2]]
+        limits.append(np.linalg.norm(w[after[1:]] - w[after[:-1]], axis=1).max() * back.cfg.control_hz)
+    assert back.retract_speed_limit_mps == pytest.approx(max(limits), rel=1e-9)
+    assert 0.5 < back.retract_speed_limit_mps < back.wrist_speed_limit_mps  # the clips go back slower than they raise
+    gen = torch.Generator().manual_seed(0)
+    paid = spared = 0
+    for _ in range(24):
+        hand = back._clip_right[back._clip].astype(np.int64)
+        before = back._site_xpos[np.arange(8), back._wrist[hand]].copy()
+        clip = back._clip.copy()
+        a = torch.where(torch.rand(8, base.num_actions, generator=gen) < 0.5, -1.0, 1.0)  # bang-bang: fast
+        _, r, _, _ = base.step(a)
+        _, r_back, _, _ = back.step(a)
+        v = np.linalg.norm(back._site_xpos[np.arange(8), back._wrist[hand]] - before, axis=1) / back.step_dt
+        live = back._steps > 0
+        t = np.where(live, back._time, -1.0)  # the clip time after the step
+        going_back = t > back._hold[2][clip]
+        expected = np.where(going_back, 0.5 * np.maximum(v - back.retract_speed_limit_mps, 0.0) ** 2, 0.0)
+        np.testing.assert_allclose((r - r_back).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
+        paid += int((expected[live] > 0).sum())
+        spared += int((live & ~going_back & (v > back.retract_speed_limit_mps)).sum())
+    assert paid > 0 and spared > 0  # a fast wrist pays after the clip's hold only
+    with pytest.raises(ValueError, match="retract_overspeed_weight"):
+        make_vec_env("Pointing-All-v0", 2, retract_overspeed_weight=-1.0, **REST)
+
+
 def test_overaccel_penalty_by_hand():
     base = make_vec_env("Pointing-All-v0", 6, seed=1, **{**REST, "random_start_fraction": 1.0})
     jerk = make_vec_env("Pointing-All-v0", 6, seed=1, overaccel_weight=1e-3, **{**REST, "random_start_fraction": 1.0})
