@@ -21,7 +21,11 @@ compared with those clips:
   windows in that stage and the Fréchet distance of the system's windows there to the clips' there;
 * the way back (``way_back``): per gesture, the seconds from the last frame of the hold band to the
   first at which the pointing wrist is within ``WAY_BACK_M`` of where it started (medians), beside the
-  clips': a gesture that sags out of its hold and then drops reads late at 50 cm and on time at 5 cm.
+  clips': a gesture that sags out of its hold and then drops reads late at 50 cm and on time at 5 cm;
+* the reach's overshoot (``overshoot``): per gesture, the pointing wrist's farthest distance from its
+  start less the median distance over the frames it is beyond ``UP_SHARE`` of that farthest (the arm
+  up), median and p90, beside the clips': a wrist that shoots past its hold and settles back leaves the
+  5 cm hold band for the rest of its hold, and those windows read as the way back.
 
 Systems are names (``gt_nn``, ``amp_pfnn_8``, ...) or ``LABEL=RUN`` for a run folder (a shipped seed
 folder, a ``pointing train`` output).
@@ -67,6 +71,20 @@ def cut(motion, frames: int):
 STAGES = ("rest before", "raise", "hold", "retraction", "rest after")
 WAY_BACK_M = (0.5, 0.3, 0.2, 0.1, 0.05)
 """Distances from the start (m) at which :func:`way_back` times the retraction."""
+
+
+UP_SHARE = 0.6
+"""The share of its farthest reach beyond which a gesture's arm counts as up (:func:`overshoot`)."""
+
+
+def overshoot(motions) -> dict:
+    """Median and p90 over gestures of the reach's overshoot, m (module docstring)."""
+    values = []
+    for m in motions:
+        wrist = m.keypoint(f"{m.hand}_wrist")
+        d = np.linalg.norm(wrist - wrist[0], axis=1)
+        values.append(float(d.max() - np.median(d[d > UP_SHARE * d.max()])))
+    return {"median_m": float(np.median(values)), "p90_m": float(np.percentile(values, 90))}
 
 
 def way_back(motions) -> dict:
@@ -160,6 +178,7 @@ def diagnose(motions, gt_motions, delays, spans_s=None) -> dict:
             "duration_s": float(np.mean([(len(m.keypoints) - 1) / m.fps for m in motions])),
             "per_keypoint": per_keypoint, "stages": stage_split(motions, gt_motions, feats, gt),
             "way_back": way_back(motions), "clips_way_back": way_back(gt_motions),
+            "overshoot": overshoot(motions), "clips_overshoot": overshoot(gt_motions),
             "delayed": {f"{d:g}": timing([delayed(m, d) for m in motions]) for d in [0.0, *delays]}}
 
 
@@ -202,6 +221,8 @@ def main(argv=None) -> int:
         print("    way back, s from the hold's end to within " + ", ".join(
             f"{k} m: {'–' if v['median_s'] is None else format(v['median_s'], '.2f')} (clips "
             f"{r['clips_way_back'][k]['median_s']:.2f})" for k, v in r["way_back"].items()))
+        print(f"    reach overshoot median / p90: {r['overshoot']['median_m'] * 100:.1f} / {r['overshoot']['p90_m'] * 100:.1f} cm "
+              f"(clips {r['clips_overshoot']['median_m'] * 100:.1f} / {r['clips_overshoot']['p90_m'] * 100:.1f})")
         for d, t in r["delayed"].items():
             print(f"    start {d} s later: Fréchet {t['frechet_distance']:.3f}, onset {t['raise_onset_median_s']:.2f} s, "
                   f"speed-profile r {t['speed_profile_r']:+.2f}")

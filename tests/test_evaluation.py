@@ -504,6 +504,20 @@ def test_naturalness_diagnosis_times_the_way_back_from_the_hold_by_hand():
     assert both["0.05"]["never"] == 1
 
 
+def test_naturalness_diagnosis_measures_the_reachs_overshoot_by_hand():
+    diag = _benchmark("naturalness_diagnosis")
+    fps = 30.0
+    # straight to 0.6 m and held: the frames beyond 0.36 m (60 % of the reach) are all but the ramps'
+    # lower parts, and most sit at 0.6: no overshoot
+    held = _vertical(91, fps, [0.0, 0.5, 2.0, 2.5], [0.0, 0.6, 0.6, 0.0])
+    # up to 0.7 m at 0.5 s, back to a 0.6 m hold by 0.8 s: the up frames' median is 0.6, 10 cm short
+    shot = _vertical(91, fps, [0.0, 0.5, 0.8, 2.0, 2.5], [0.0, 0.7, 0.6, 0.6, 0.0])
+    one = lambda x: Motion(x[:, None, :], ("right_wrist",), fps, "right", None)  # noqa: E731
+    assert diag.overshoot([one(held)]) == {"median_m": pytest.approx(0.0, abs=1e-12), "p90_m": pytest.approx(0.0, abs=1e-12)}
+    both = diag.overshoot([one(held), one(shot)])
+    assert both["median_m"] == pytest.approx(0.05) and both["p90_m"] == pytest.approx(0.09)
+
+
 def test_cluster_breakdown_splits_the_grid_by_cluster_by_hand(tmp_path):
     import json
 
