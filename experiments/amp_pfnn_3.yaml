@@ -19,3 +19,4 @@ env:
   hold_still_phase: true    # session 37 (amp_pfnn_8's since session 36): the phase's clock stops through the clip's hold (docs/learner.md)
   pace_by_clip: true        # session 37: the gate's and the rest reward's ramps follow the clip's own progress (session 27)
   rest_progress_own: true   # session 37: the way back is measured from the policy's own wrist at the hold's end (session 35)
+  overspeed_weight: 0.25    # session 38: a quarter of amp_base's wrist speed limit, as amp_pfnn_1's: seed 2 raised at 1.39× the clips' fastest (→ 1.24×, r_pt 0.590 → 0.609; docs/learner.md)

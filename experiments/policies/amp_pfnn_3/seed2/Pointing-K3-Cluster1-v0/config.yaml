@@ -18,14 +18,15 @@ experiment:
     random_start_fraction: 0.5
     mirror_left: true
     free_arm_weight: 40.0
-    aim_sigma_deg: 6
+    aim_sigma_deg: 6.0
     start_ramp_s: 0.3
     overaccel_weight: 0.001
     rest_settle_sigma_m: 0.1
-    nthread: 1
     hold_still_phase: true
     pace_by_clip: true
     rest_progress_own: true
+    nthread: 1
+    overspeed_weight: 0.25
   runner:
     num_steps_per_env: 16
     save_interval: 50
@@ -65,7 +66,7 @@ experiment:
   input_noise_final: null
   validate_every: 50
   validation_targets: 256
-  validation_region_fraction: 1
+  validation_region_fraction: 1.0
   init_from: null
   model: amp
 task: Pointing-K3-Cluster1-v0
@@ -136,7 +137,7 @@ env_cfg:
   trim_lead_in: true
   lead_in_keep_s: 0.1
   lead_in_sigma_m: 0.0
-  aim_sigma_deg: 6
+  aim_sigma_deg: 6.0
   aim_in_hold: false
   episode_margin_s: 0.5
   random_start_fraction: 0.5
@@ -148,7 +149,7 @@ env_cfg:
   action_rate_weight: 0.05
   action_filter: 0.0
   start_ramp_s: 0.3
-  overspeed_weight: 0.0
+  overspeed_weight: 0.25
   overaccel_weight: 0.001
   hold_still_weight: 0.0
   hold_sag_weight: 0.0
