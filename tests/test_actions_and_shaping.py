@@ -231,18 +231,25 @@ def test_overspeed_penalty_by_hand():
         torch.testing.assert_close(still.step(zero)[1], plain.step(zero)[1])
 
 
+def _clip_step_speed_limit(env, select) -> float:
+    """The fastest any of the env's clips moves its pointing wrist between consecutive control-rate
+    frames that ``select(frames, clip)`` keeps, m/s (forward differences, by hand)."""
+    limits = []
+    for c in env.library.clips:
+        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
+        frames = np.arange(0, len(w), int(round(c.fps / env.cfg.control_hz)))
+        kept = frames[select(frames, c)]
+        limits.append(np.linalg.norm(w[kept[1:]] - w[kept[:-1]], axis=1).max() * env.cfg.control_hz)
+    return max(limits)
+
+
 def test_retract_overspeed_penalty_by_hand():
     cfg = {**REST, "random_start_fraction": 1.0}
     base = make_vec_env("Pointing-All-v0", 8, seed=4, **cfg)
     back = make_vec_env("Pointing-All-v0", 8, seed=4, retract_overspeed_weight=0.5, **cfg)
-    limits = []
-    for c in back.library.clips:  # the limit: the clips' fastest control step from their hold's end on
-        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
-        step = int(round(c.fps / back.cfg.control_hz))
-        frames = np.arange(0, len(w), step)
-        after = frames[frames >= c.phase_bounds[2]]
-        limits.append(np.linalg.norm(w[after[1:]] - w[after[:-1]], axis=1).max() * back.cfg.control_hz)
-    assert back.retract_speed_limit_mps == pytest.approx(max(limits), rel=1e-9)
+    # the limit: the clips' fastest control step from their hold's end on
+    limit = _clip_step_speed_limit(back, lambda frames, c: frames >= c.phase_bounds[2])
+    assert back.retract_speed_limit_mps == pytest.approx(limit, rel=1e-9)
     assert 0.5 < back.retract_speed_limit_mps < back.wrist_speed_limit_mps  # the clips go back slower than they raise
     gen = torch.Generator().manual_seed(0)
     paid = spared = 0
@@ -386,14 +393,9 @@ def test_hold_still_penalty_by_hand():
     cfg = {**REST, "random_start_fraction": 1.0}
     base = make_vec_env("Pointing-All-v0", 8, seed=2, **cfg)
     still = make_vec_env("Pointing-All-v0", 8, seed=2, hold_still_weight=2.0, **cfg)
-    limits = []
-    for c in still.library.clips:  # the limit: the clips' fastest control step inside their hold
-        w = c.keypoints[:, list(c.keypoint_names).index(f"{c.hand}_wrist")]
-        step = int(round(c.fps / still.cfg.control_hz))
-        frames = np.arange(0, len(w), step)
-        inside = frames[(frames >= c.phase_bounds[1]) & (frames <= c.phase_bounds[2])]
-        limits.append(np.linalg.norm(w[inside[1:]] - w[inside[:-1]], axis=1).max() * still.cfg.control_hz)
-    assert still.hold_speed_limit_mps == pytest.approx(max(limits), rel=1e-9)
+    # the limit: the clips' fastest control step inside their hold
+    limit = _clip_step_speed_limit(still, lambda frames, c: (frames >= c.phase_bounds[1]) & (frames <= c.phase_bounds[2]))
+    assert still.hold_speed_limit_mps == pytest.approx(limit, rel=1e-9)
     assert 0.0 < still.hold_speed_limit_mps < 0.2 < still.wrist_speed_limit_mps  # the clips hold still
     gen = torch.Generator().manual_seed(0)
     paid = spared = 0
