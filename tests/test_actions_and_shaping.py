@@ -243,6 +243,24 @@ def _clip_step_speed_limit(env, select) -> float:
     return max(limits)
 
 
+def _paired_steps(base, variant, steps: int, actions):
+    """Step ``base`` and ``variant`` (the same env plus a charge) with the same ``actions()``; yield
+    each step's (r, r_variant, v, live, t, clip): both rewards, the variant's pointing-wrist speed
+    over the step (m/s), which envs did not reset, their clip time after the step (−1 where reset)
+    and the clip each stepped in."""
+    rows = np.arange(variant.num_envs)
+    for _ in range(steps):
+        hand = variant._clip_right[variant._clip].astype(np.int64)
+        before = variant._site_xpos[rows, variant._wrist[hand]].copy()
+        clip = variant._clip.copy()
+        a = actions()
+        _, r, _, _ = base.step(a)
+        _, r_variant, _, _ = variant.step(a)
+        v = np.linalg.norm(variant._site_xpos[rows, variant._wrist[hand]] - before, axis=1) / variant.step_dt
+        live = variant._steps > 0
+        yield r, r_variant, v, live, np.where(live, variant._time, -1.0), clip
+
+
 def test_retract_overspeed_penalty_by_hand():
     cfg = {**REST, "random_start_fraction": 1.0}
     base = make_vec_env("Pointing-All-v0", 8, seed=4, **cfg)
@@ -253,16 +271,8 @@ def test_retract_overspeed_penalty_by_hand():
     assert 0.5 < back.retract_speed_limit_mps < back.wrist_speed_limit_mps  # the clips go back slower than they raise
     gen = torch.Generator().manual_seed(0)
     paid = spared = 0
-    for _ in range(24):
-        hand = back._clip_right[back._clip].astype(np.int64)
-        before = back._site_xpos[np.arange(8), back._wrist[hand]].copy()
-        clip = back._clip.copy()
-        a = torch.where(torch.rand(8, base.num_actions, generator=gen) < 0.5, -1.0, 1.0)  # bang-bang: fast
-        _, r, _, _ = base.step(a)
-        _, r_back, _, _ = back.step(a)
-        v = np.linalg.norm(back._site_xpos[np.arange(8), back._wrist[hand]] - before, axis=1) / back.step_dt
-        live = back._steps > 0
-        t = np.where(live, back._time, -1.0)  # the clip time after the step
+    bang = lambda: torch.where(torch.rand(8, base.num_actions, generator=gen) < 0.5, -1.0, 1.0)  # noqa: E731 (fast)
+    for r, r_back, v, live, t, clip in _paired_steps(base, back, 24, bang):
         going_back = t > back._hold[2][clip]
         expected = np.where(going_back, 0.5 * np.maximum(v - back.retract_speed_limit_mps, 0.0) ** 2, 0.0)
         np.testing.assert_allclose((r - r_back).numpy()[live], expected[live], rtol=1e-5, atol=1e-6)
@@ -399,16 +409,8 @@ def test_hold_still_penalty_by_hand():
     assert 0.0 < still.hold_speed_limit_mps < 0.2 < still.wrist_speed_limit_mps  # the clips hold still
     gen = torch.Generator().manual_seed(0)
     paid = spared = 0
-    for _ in range(16):
-        hand = still._clip_right[still._clip].astype(np.int64)
-        before = still._site_xpos[np.arange(8), still._wrist[hand]].copy()
-        clip = still._clip.copy()
-        a = torch.clamp(0.3 * torch.randn(8, base.num_actions, generator=gen), -1, 1)
-        _, r, _, _ = base.step(a)
-        _, r_still, _, _ = still.step(a)
-        v = np.linalg.norm(still._site_xpos[np.arange(8), still._wrist[hand]] - before, axis=1) / still.step_dt
-        live = still._steps > 0
-        t = np.where(live, still._time, -1.0)  # the clip time after the step
+    gentle = lambda: torch.clamp(0.3 * torch.randn(8, base.num_actions, generator=gen), -1, 1)  # noqa: E731
+    for r, r_still, v, live, t, clip in _paired_steps(base, still, 16, gentle):
         holding = (t >= still._hold[1][clip]) & (t <= still._hold[2][clip])
         excess = np.maximum(v - still.hold_speed_limit_mps, 0.0)
         expected = np.where(holding, 2.0 * (1.0 - np.exp(-(excess / 0.1) ** 2)), 0.0)  # at most the weight, 2
