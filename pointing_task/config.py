@@ -278,8 +278,9 @@ class PointingEnvCfg:
     step and v_back the fastest the task's clips' pointing wrists move over one control step after
     their hold (``PointingEnv.retract_speed_limit_mps``; ~1.6 m/s on the shipped clips, against ~2.1 on
     the raise, which ``overspeed_weight``'s limit is). Ours (session 38): the one-policy variants drop
-    the arm at a median peak of 2.06 m/s, faster than any clip goes back, and their way back is where
-    their Fréchet distance is (``benchmarks/naturalness_diagnosis.py``). 0: off."""
+    the arm at a median peak of 2.06 m/s, faster than any clip goes back
+    (``benchmarks/naturalness_diagnosis.py``). At 1.0 on amp_pfnn_1 the way back got later, not
+    smoother, and the Fréchet distance grew (2.96× → 4.65× GT-NN's; docs/learner.md). 0: off."""
     overaccel_weight: float = 0.0
     """> 0: subtract this × max(0, α − α_clips)² (α in m/s²) from r_G, where α is the change of the
     pointing wrist's velocity over the control step, per second, and α_clips the largest any of the
