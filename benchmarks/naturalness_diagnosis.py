@@ -77,12 +77,16 @@ UP_SHARE = 0.6
 """The share of its farthest reach beyond which a gesture's arm counts as up (:func:`overshoot`)."""
 
 
+def _from_start(motion) -> np.ndarray:
+    """(T,) the pointing wrist's distance from where it is in the motion's first frame, m."""
+    wrist = motion.keypoint(f"{motion.hand}_wrist")
+    return np.linalg.norm(wrist - wrist[0], axis=1)
+
+
 def overshoot(motions) -> dict:
     """Median and p90 over gestures of the reach's overshoot, m (module docstring)."""
     values = []
-    for m in motions:
-        wrist = m.keypoint(f"{m.hand}_wrist")
-        d = np.linalg.norm(wrist - wrist[0], axis=1)
+    for d in map(_from_start, motions):
         values.append(float(d.max() - np.median(d[d > UP_SHARE * d.max()])))
     return {"median_m": float(np.median(values)), "p90_m": float(np.percentile(values, 90))}
 
@@ -94,9 +98,7 @@ def way_back(motions) -> dict:
     from pointing_task.evaluation import naturalness as nat
 
     rows = []
-    for m in motions:
-        wrist = m.keypoint(f"{m.hand}_wrist")
-        d = np.linalg.norm(wrist - wrist[0], axis=1)
+    for m, d in zip(motions, map(_from_start, motions)):
         last = np.flatnonzero(d >= d.max() - nat.HOLD_BAND_M)[-1]
         rows.append([(np.flatnonzero(d[last:] < r)[:1] / m.fps).tolist() for r in WAY_BACK_M])
     out = {}

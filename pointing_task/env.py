@@ -105,17 +105,17 @@ def _control_rate_wrist(clip, control_hz: float) -> np.ndarray:
     return np.stack([np.interp(at, t, wrist[:, k]) for k in range(3)], axis=1)
 
 
-def _control_step_speed(clip, control_hz: float, hold: bool = False, after_hold: bool = False) -> float:
+def _control_step_speed(clip, control_hz: float, part: str = "all") -> float:
     """The fastest the clip's pointing wrist moves over one control step (1/control_hz s), m/s:
-    forward differences at the control rate (as the evaluation measures it). ``hold``: only the steps
-    that start and end within the clip's hold (its ``phase_bounds[1]`` to ``[2]``); ``after_hold``:
-    only those that start at or after the hold's end (the way back and the rest after it)."""
+    forward differences at the control rate (as the evaluation measures it). ``part``: ``"all"``;
+    ``"hold"``, only the steps that start and end within the clip's hold (its ``phase_bounds[1]`` to
+    ``[2]``); ``"after_hold"``, only those from the hold's end on (the way back and the rest after it)."""
     x = _control_rate_wrist(clip, control_hz)
-    if hold or after_hold:
-        step = clip.fps / control_hz
-        t = np.arange(len(x)) * step  # the control-rate samples' clip frames
-        keep = (t >= clip.phase_bounds[1]) & (t <= clip.phase_bounds[2]) if hold else t >= clip.phase_bounds[2]
-        x = x[keep]
+    t = np.arange(len(x)) * (clip.fps / control_hz)  # the control-rate samples' clip frames
+    if part == "hold":
+        x = x[(t >= clip.phase_bounds[1]) & (t <= clip.phase_bounds[2])]
+    elif part == "after_hold":
+        x = x[t >= clip.phase_bounds[2]]
     return float(np.linalg.norm(np.diff(x, axis=0), axis=1).max() * control_hz) if len(x) > 1 else 0.0
 
 
@@ -269,10 +269,10 @@ class PointingVecEnv(VecEnv):
         self.wrist_accel_limit_mps2 = max(_control_step_accel(c, cfg.control_hz) for c in self.library.clips)
         """The largest change of velocity per second any of the task's clips shows in its pointing
         wrist at the control rate, m/s² (``overaccel_weight``)."""
-        self.hold_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, hold=True) for c in self.library.clips)
+        self.hold_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, "hold") for c in self.library.clips)
         """The fastest any of the task's clips moves its pointing wrist over one control step within
         its hold, m/s (``hold_still_weight``)."""
-        self.retract_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, after_hold=True)
+        self.retract_speed_limit_mps = max(_control_step_speed(c, cfg.control_hz, "after_hold")
                                            for c in self.library.clips)
         """The fastest any of the task's clips moves its pointing wrist over one control step after its
         hold, m/s (``retract_overspeed_weight``)."""
